@@ -1,0 +1,35 @@
+//! The range sample: what every source (simulator, camera pipeline, serial lidar, replay) emits
+//! and what the trackers and cues consume. Its CSV form is documented in `vcane-io`.
+
+/// One range reading at one instant.
+///
+/// `range_m` is `None` when the sensor saw no return (nothing detected, out of range, an invalid
+/// lidar reading): such samples are carried through the whole chain and never filled in.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RangeSample {
+    /// Time of the reading, seconds from the start of the stream.
+    pub t_s: f64,
+    /// Measured range along the beam in metres, or `None` for "no return".
+    pub range_m: Option<f64>,
+    /// Pointing angle (pitch) of the beam in radians, positive up, when a gyro, an encoder or a
+    /// scanner's bearing gives it.
+    pub pitch_rad: Option<f64>,
+}
+
+impl RangeSample {
+    /// A sample with a return and no pointing angle.
+    pub const fn new(t_s: f64, range_m: f64) -> Self {
+        Self { t_s, range_m: Some(range_m), pitch_rad: None }
+    }
+
+    /// A sample without a return.
+    pub const fn no_return(t_s: f64) -> Self {
+        Self { t_s, range_m: None, pitch_rad: None }
+    }
+
+    /// The same sample with its pointing angle set.
+    pub const fn with_pitch(mut self, pitch_rad: f64) -> Self {
+        self.pitch_rad = Some(pitch_rad);
+        self
+    }
+}
