@@ -1,1 +1,21 @@
-//! placeholder
+//! vcane-sim: the simulator that stands in for hardware.
+//!
+//! - [`scene`]: the world as a vertical section (TOML format documented there);
+//!   [`library`]: the built-in scenes.
+//! - [`motion`]: the hand pivoting the device (trajectory, wrist offset, tremor, walking).
+//! - [`raycast`]: where the beam meets the scene.
+//! - [`noise`]: what a real sensor makes of the true range and pitch.
+//! - [`profile`]: sampled range profiles with their ground truth.
+#![warn(missing_docs)]
+
+pub mod library;
+pub mod motion;
+pub mod noise;
+pub mod profile;
+pub mod raycast;
+pub mod scene;
+
+pub use motion::{Hand, Motion, MotionConfig, Pose, Trajectory};
+pub use noise::{NoiseConfig, PitchNoise, RangeNoise};
+pub use profile::{Profile, SamplingConfig, SimSample, Transition, TransitionKind, simulate};
+pub use scene::{Scene, SceneError, SurfaceKind};

@@ -1,0 +1,325 @@
+//! Hand motion: the device pivots about a horizontal wrist axis, with the sensor's optical
+//! centre offset from that axis, following a pitch trajectory with optional speed variation,
+//! hand tremor and slow forward walking.
+//!
+//! Every quantity is a continuous, deterministic function of time (the random parts are drawn
+//! once, from the seed, as phases and frequencies), so the ground truth can locate the exact
+//! instant the beam crosses an edge by bisection.
+
+use rand::{RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use std::f64::consts::TAU;
+
+/// The shape of the pitch trajectory.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Trajectory {
+    /// One constant-rate upward pivot from the start pitch to the end pitch (the paper's case).
+    Up,
+    /// Up to the end pitch, then back down to the start pitch (the paper's Figure 7).
+    UpDown,
+    /// Repeated cane-like up-and-down sweeps.
+    Sweeps {
+        /// Number of full up-and-down cycles.
+        count: u32,
+    },
+}
+
+impl Trajectory {
+    /// Parse `up`, `up-down` or `sweeps:N`.
+    pub fn parse(text: &str) -> Result<Trajectory, String> {
+        match text {
+            "up" => Ok(Trajectory::Up),
+            "up-down" | "updown" => Ok(Trajectory::UpDown),
+            _ => {
+                if let Some(n) = text.strip_prefix("sweeps:").or(text.strip_prefix("sweeps")) {
+                    let n = if n.is_empty() { "3" } else { n };
+                    let count: u32 = n
+                        .parse()
+                        .map_err(|_| format!("sweep count {n:?} is not a whole number"))?;
+                    if count == 0 || count > 1000 {
+                        return Err(format!("sweep count {count} must be 1..=1000"));
+                    }
+                    Ok(Trajectory::Sweeps { count })
+                } else {
+                    Err(format!("unknown trajectory {text:?}: use up, up-down or sweeps:N"))
+                }
+            }
+        }
+    }
+
+    /// Number of one-way legs between the start and end pitch.
+    pub fn legs(self) -> u32 {
+        match self {
+            Trajectory::Up => 1,
+            Trajectory::UpDown => 2,
+            Trajectory::Sweeps { count } => 2 * count,
+        }
+    }
+}
+
+/// Where the hand is and how the device sits in it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Hand {
+    /// Horizontal position of the wrist axis at t = 0, metres.
+    pub wrist_x_m: f64,
+    /// Height of the wrist axis, metres.
+    pub wrist_height_m: f64,
+    /// Sensor optical centre ahead of the wrist axis, along the beam, metres.
+    pub offset_forward_m: f64,
+    /// Sensor optical centre above the beam line through the wrist axis, metres.
+    pub offset_up_m: f64,
+    /// Forward walking speed, metres per second.
+    pub walk_speed_m_s: f64,
+}
+
+/// Everything that defines a simulated pivot.
+#[derive(Clone, Debug, PartialEq)]
+pub struct MotionConfig {
+    /// The hand.
+    pub hand: Hand,
+    /// The trajectory shape.
+    pub trajectory: Trajectory,
+    /// Lower pitch of the sweep, radians (positive up).
+    pub pitch_start_rad: f64,
+    /// Upper pitch of the sweep, radians.
+    pub pitch_end_rad: f64,
+    /// Mean angular speed, radians per second.
+    pub omega_rad_s: f64,
+    /// Relative variation of angular speed within a sweep (0.2 = +-20%), 0..1.
+    pub speed_variation: f64,
+    /// Period of that variation, seconds.
+    pub speed_variation_period_s: f64,
+    /// RMS amplitude of hand tremor in pitch, radians.
+    pub tremor_rms_rad: f64,
+    /// Tremor frequency band, hertz (each component is drawn from it).
+    pub tremor_band_hz: (f64, f64),
+    /// Seed of the random phases and frequencies.
+    pub seed: u64,
+}
+
+impl MotionConfig {
+    /// A steady upward pivot about the sensor itself: the paper's ideal case.
+    pub fn ideal(wrist_height_m: f64, pitch_start_rad: f64, pitch_end_rad: f64, omega_rad_s: f64) -> Self {
+        MotionConfig {
+            hand: Hand {
+                wrist_x_m: 0.0,
+                wrist_height_m,
+                offset_forward_m: 0.0,
+                offset_up_m: 0.0,
+                walk_speed_m_s: 0.0,
+            },
+            trajectory: Trajectory::Up,
+            pitch_start_rad,
+            pitch_end_rad,
+            omega_rad_s,
+            speed_variation: 0.0,
+            speed_variation_period_s: 1.0,
+            tremor_rms_rad: 0.0,
+            tremor_band_hz: (8.0, 12.0),
+            seed: 0,
+        }
+    }
+
+    /// Check the ranges of every field.
+    pub fn validate(&self) -> Result<(), String> {
+        let deg_s = self.omega_rad_s.to_degrees();
+        if !(2.0 - 1e-9..=120.0 + 1e-9).contains(&deg_s) {
+            return Err(format!("angular speed {deg_s:.3} deg/s is outside 2..=120 deg/s"));
+        }
+        if !(self.pitch_end_rad > self.pitch_start_rad) {
+            return Err(format!(
+                "end pitch {:.2} deg must be above start pitch {:.2} deg",
+                self.pitch_end_rad.to_degrees(),
+                self.pitch_start_rad.to_degrees()
+            ));
+        }
+        for (n, v) in [("start pitch", self.pitch_start_rad), ("end pitch", self.pitch_end_rad)] {
+            if !(-std::f64::consts::FRAC_PI_2 - 1e-9..=std::f64::consts::FRAC_PI_2 + 1e-9)
+                .contains(&v)
+            {
+                return Err(format!("{n} {:.2} deg is outside -90..=90 deg", v.to_degrees()));
+            }
+        }
+        if !(0.0..0.9).contains(&self.speed_variation) {
+            return Err(format!("speed variation {} must be in 0..0.9", self.speed_variation));
+        }
+        if !(self.speed_variation_period_s > 0.0) {
+            return Err("speed variation period must be positive".into());
+        }
+        if !(self.tremor_rms_rad >= 0.0 && self.tremor_rms_rad < 0.1) {
+            return Err(format!("tremor {} rad must be in 0..0.1", self.tremor_rms_rad));
+        }
+        let h = self.hand;
+        for (n, v) in [
+            ("wrist x", h.wrist_x_m),
+            ("wrist height", h.wrist_height_m),
+            ("forward offset", h.offset_forward_m),
+            ("up offset", h.offset_up_m),
+            ("walking speed", h.walk_speed_m_s),
+        ] {
+            if !v.is_finite() {
+                return Err(format!("{n} must be finite"));
+            }
+        }
+        Ok(())
+    }
+}
+
+/// The pose of the sensor at one instant.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Pose {
+    /// Position of the sensor's optical centre `[x, y]`, metres.
+    pub origin: [f64; 2],
+    /// True pitch of the beam, radians (positive up).
+    pub pitch_rad: f64,
+}
+
+/// A motion ready to be sampled: the configuration plus its drawn random parts.
+#[derive(Clone, Debug)]
+pub struct Motion {
+    cfg: MotionConfig,
+    speed_phase: f64,
+    tremor: [(f64, f64, f64); 2], // (amplitude rad, frequency Hz, phase)
+    duration_s: f64,
+}
+
+impl Motion {
+    /// Draw the random parts and work out the duration.
+    pub fn new(cfg: MotionConfig) -> Result<Motion, String> {
+        cfg.validate()?;
+        let mut rng = ChaCha8Rng::seed_from_u64(cfg.seed ^ 0x6d6f_7469_6f6e);
+        let speed_phase = if cfg.speed_variation > 0.0 { rng.random::<f64>() * TAU } else { 0.0 };
+        // Two components whose RMS adds up to the configured RMS.
+        let a = cfg.tremor_rms_rad; // each sinusoid has RMS a/sqrt(2); two of them give a
+        let (lo, hi) = cfg.tremor_band_hz;
+        let mut tremor = [(0.0, 0.0, 0.0); 2];
+        for c in &mut tremor {
+            *c = (a, lo + (hi - lo) * rng.random::<f64>(), rng.random::<f64>() * TAU);
+        }
+        let mut m = Motion { cfg, speed_phase, tremor, duration_s: 0.0 };
+        let total = m.path_length_rad();
+        // progress(t) is monotone: bisect for the time at which the whole path is covered.
+        let (mut lo, mut hi) = (0.0, 2.0 * total / m.cfg.omega_rad_s + 1.0);
+        for _ in 0..200 {
+            let mid = 0.5 * (lo + hi);
+            if m.progress_rad(mid) < total { lo = mid } else { hi = mid }
+        }
+        m.duration_s = hi;
+        Ok(m)
+    }
+
+    /// The configuration.
+    pub fn config(&self) -> &MotionConfig {
+        &self.cfg
+    }
+
+    /// How long the whole trajectory takes, seconds.
+    pub fn duration_s(&self) -> f64 {
+        self.duration_s
+    }
+
+    fn path_length_rad(&self) -> f64 {
+        (self.cfg.pitch_end_rad - self.cfg.pitch_start_rad) * self.cfg.trajectory.legs() as f64
+    }
+
+    /// Angle travelled since t = 0 without tremor: the integral of
+    /// `omega (1 + a sin(2 pi t / T + phase))`.
+    fn progress_rad(&self, t_s: f64) -> f64 {
+        let c = &self.cfg;
+        let w = TAU / c.speed_variation_period_s;
+        let var = c.speed_variation / w
+            * ((self.speed_phase).cos() - (w * t_s + self.speed_phase).cos());
+        c.omega_rad_s * (t_s + var)
+    }
+
+    /// Pitch along the trajectory at time `t_s`, without tremor.
+    pub fn nominal_pitch_rad(&self, t_s: f64) -> f64 {
+        let c = &self.cfg;
+        let span = c.pitch_end_rad - c.pitch_start_rad;
+        let s = self.progress_rad(t_s.clamp(0.0, self.duration_s)).clamp(0.0, self.path_length_rad());
+        let leg = (s / span).floor();
+        let within = s - leg * span;
+        let legs = c.trajectory.legs() as f64;
+        if leg >= legs {
+            return if c.trajectory.legs() % 2 == 1 { c.pitch_end_rad } else { c.pitch_start_rad };
+        }
+        if (leg as u64).is_multiple_of(2) {
+            c.pitch_start_rad + within
+        } else {
+            c.pitch_end_rad - within
+        }
+    }
+
+    /// The sensor's pose at time `t_s`.
+    pub fn pose(&self, t_s: f64) -> Pose {
+        let mut pitch = self.nominal_pitch_rad(t_s);
+        for (a, f, ph) in self.tremor {
+            pitch += a * (TAU * f * t_s + ph).sin();
+        }
+        let h = self.cfg.hand;
+        let (s, c) = pitch.sin_cos();
+        let wrist = [h.wrist_x_m + h.walk_speed_m_s * t_s, h.wrist_height_m];
+        Pose {
+            origin: [
+                wrist[0] + h.offset_forward_m * c - h.offset_up_m * s,
+                wrist[1] + h.offset_forward_m * s + h.offset_up_m * c,
+            ],
+            pitch_rad: pitch,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn steady_pivot_has_the_expected_duration_and_pitch() {
+        let m = Motion::new(MotionConfig::ideal(1.0, -1.0, -0.2, 0.2)).unwrap();
+        assert!((m.duration_s() - 4.0).abs() < 1e-9);
+        assert!((m.pose(1.0).pitch_rad - (-0.8)).abs() < 1e-12);
+        assert_eq!(m.pose(1.0).origin, [0.0, 1.0]);
+    }
+
+    #[test]
+    fn up_down_returns_and_speed_variation_keeps_the_span() {
+        let mut cfg = MotionConfig::ideal(1.0, -1.0, -0.2, 0.2);
+        cfg.trajectory = Trajectory::UpDown;
+        cfg.speed_variation = 0.2;
+        cfg.seed = 3;
+        let m = Motion::new(cfg).unwrap();
+        let end = m.pose(m.duration_s()).pitch_rad;
+        assert!((end - (-1.0)).abs() < 1e-6, "{end}");
+        let peak = (0..1000)
+            .map(|i| m.pose(i as f64 * m.duration_s() / 999.0).pitch_rad)
+            .fold(f64::MIN, f64::max);
+        assert!((peak - (-0.2)).abs() < 2e-3, "{peak}");
+        // Speed varies by about +-20 %.
+        let rates: Vec<f64> = (1..400)
+            .map(|i| {
+                let t = i as f64 * 0.01;
+                (m.pose(t + 1e-4).pitch_rad - m.pose(t).pitch_rad).abs() / 1e-4
+            })
+            .collect();
+        let max = rates.iter().cloned().fold(0.0, f64::max);
+        assert!(max > 0.2 * 1.15 && max < 0.2 * 1.21, "{max}");
+    }
+
+    #[test]
+    fn wrist_offset_moves_the_sensor() {
+        let mut cfg = MotionConfig::ideal(1.0, -1.0, -0.2, 0.2);
+        cfg.hand.offset_forward_m = 0.1;
+        let m = Motion::new(cfg).unwrap();
+        let p = m.pose(0.0);
+        assert!((p.origin[0] - 0.1 * (-1.0f64).cos()).abs() < 1e-12);
+        assert!((p.origin[1] - (1.0 + 0.1 * (-1.0f64).sin())).abs() < 1e-12);
+    }
+
+    #[test]
+    fn bad_configs_are_rejected() {
+        assert!(Motion::new(MotionConfig::ideal(1.0, -1.0, -0.2, 0.01)).is_err());
+        assert!(Motion::new(MotionConfig::ideal(1.0, -0.2, -1.0, 0.2)).is_err());
+        assert!(Trajectory::parse("zigzag").is_err());
+        assert_eq!(Trajectory::parse("sweeps:4"), Ok(Trajectory::Sweeps { count: 4 }));
+    }
+}
