@@ -1,1 +1,53 @@
-fn main() {}
+//! `vcane`: the command-line front end. Argument parsing and printing only; the work is done by
+//! the library crates (`vcane-core`, `vcane-sim`, `vcane-io`, `vcane-eval`).
+
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand};
+
+mod args;
+mod cmd;
+
+/// vcane: a virtual white cane. Triangulation range sensing, feature detection and cues,
+/// with a simulator that stands in for the hardware.
+///
+/// Units: options say their unit in their name (`_m` metres, `_deg` degrees, `_hz` hertz,
+/// `_mm`, `_um`, `_mrad`). Angles are degrees on the command line and radians in every file.
+#[derive(Parser)]
+#[command(name = "vcane", version, about, long_about = None, propagate_version = true)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Run the built-in demonstration on simulated data and write its outputs into a folder.
+    Demo(cmd::demo::DemoArgs),
+    /// Evaluate a triangulation sensor design (Eq 1-4, 6, 12) or search for designs.
+    Design(cmd::design::DesignArgs),
+    /// List the built-in scenes (or print one as TOML).
+    Scenes(cmd::scenes::ScenesArgs),
+    /// Simulate the range profile of a pivot in front of a scene, with its ground truth.
+    Profile(Box<cmd::profile::ProfileArgs>),
+    /// Reproduce the paper's Figure 1 (range against pitch for a wall, a step and a drop-off).
+    Figure1(cmd::figure1::Figure1Args),
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Demo(a) => cmd::demo::run(a),
+        Command::Design(a) => cmd::design::run(a),
+        Command::Scenes(a) => cmd::scenes::run(a),
+        Command::Profile(a) => cmd::profile::run(*a),
+        Command::Figure1(a) => cmd::figure1::run(a),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            ExitCode::FAILURE
+        }
+    }
+}

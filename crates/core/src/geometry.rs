@@ -72,8 +72,7 @@ pub fn offset_eq1_inverse(range_m: f64, baseline_m: f64, vergence_rad: f64, foca
 /// gives exactly `min_range_m`.
 pub fn max_baseline_eq2(min_range_m: f64, vergence_rad: f64, focal_m: f64, width_m: f64) -> f64 {
     let (s, c) = (libm::sin(vergence_rad), libm::cos(vergence_rad));
-    (min_range_m * (width_m * c + 2.0 * focal_m * s) - width_m * focal_m)
-        / (2.0 * focal_m * c - width_m * s)
+    (min_range_m * (width_m * c + 2.0 * focal_m * s) - width_m * focal_m) / (2.0 * focal_m * c - width_m * s)
 }
 
 /// Eq (4): the largest vergence that keeps the return of a surface at infinity (at
@@ -150,10 +149,7 @@ impl Sensor {
             }
         }
         if !(self.divergence_rad.is_finite() && self.divergence_rad >= 0.0) {
-            return Err(GeometryError::NotPositive {
-                name: "laser divergence",
-                value: self.divergence_rad,
-            });
+            return Err(GeometryError::NotPositive { name: "laser divergence", value: self.divergence_rad });
         }
         if !self.vergence_rad.is_finite() || self.vergence_rad < 0.0 {
             return Err(GeometryError::NegativeVergence { vergence_rad: self.vergence_rad });
@@ -307,7 +303,7 @@ mod tests {
         let h = 1e-9;
         let deriv = (range_eq1(P.offset_from_range(3.0) + h, P.baseline_m, P.vergence_rad, P.focal_m)
             - range_eq1(P.offset_from_range(3.0), P.baseline_m, P.vergence_rad, P.focal_m))
-            .abs()
+        .abs()
             / h
             * P.pixel_pitch_m;
         assert!((deriv / fd - 1.0).abs() > 0.02);

@@ -1,1 +1,11 @@
-//! placeholder
+//! vcane-io: the file formats of vcane and safe ways to write them.
+//!
+//! - [`profile_csv`]: the range-profile CSV that every tool reads and writes.
+//! - [`atomic`]: write files so that a crash never leaves a half-written output.
+#![warn(missing_docs)]
+
+pub mod atomic;
+pub mod profile_csv;
+
+pub use atomic::{write_atomic, write_json_atomic};
+pub use profile_csv::{CsvError, ProfileRow, ReadProfile, read_profile, write_profile};

@@ -33,9 +33,8 @@ impl Trajectory {
             _ => {
                 if let Some(n) = text.strip_prefix("sweeps:").or(text.strip_prefix("sweeps")) {
                     let n = if n.is_empty() { "3" } else { n };
-                    let count: u32 = n
-                        .parse()
-                        .map_err(|_| format!("sweep count {n:?} is not a whole number"))?;
+                    let count: u32 =
+                        n.parse().map_err(|_| format!("sweep count {n:?} is not a whole number"))?;
                     if count == 0 || count > 1000 {
                         return Err(format!("sweep count {count} must be 1..=1000"));
                     }
@@ -134,9 +133,7 @@ impl MotionConfig {
             ));
         }
         for (n, v) in [("start pitch", self.pitch_start_rad), ("end pitch", self.pitch_end_rad)] {
-            if !(-std::f64::consts::FRAC_PI_2 - 1e-9..=std::f64::consts::FRAC_PI_2 + 1e-9)
-                .contains(&v)
-            {
+            if !(-std::f64::consts::FRAC_PI_2 - 1e-9..=std::f64::consts::FRAC_PI_2 + 1e-9).contains(&v) {
                 return Err(format!("{n} {:.2} deg is outside -90..=90 deg", v.to_degrees()));
             }
         }
@@ -227,8 +224,7 @@ impl Motion {
     fn progress_rad(&self, t_s: f64) -> f64 {
         let c = &self.cfg;
         let w = TAU / c.speed_variation_period_s;
-        let var = c.speed_variation / w
-            * ((self.speed_phase).cos() - (w * t_s + self.speed_phase).cos());
+        let var = c.speed_variation / w * ((self.speed_phase).cos() - (w * t_s + self.speed_phase).cos());
         c.omega_rad_s * (t_s + var)
     }
 
@@ -243,11 +239,7 @@ impl Motion {
         if leg >= legs {
             return if c.trajectory.legs() % 2 == 1 { c.pitch_end_rad } else { c.pitch_start_rad };
         }
-        if (leg as u64).is_multiple_of(2) {
-            c.pitch_start_rad + within
-        } else {
-            c.pitch_end_rad - within
-        }
+        if (leg as u64).is_multiple_of(2) { c.pitch_start_rad + within } else { c.pitch_end_rad - within }
     }
 
     /// The sensor's pose at time `t_s`.
@@ -290,9 +282,8 @@ mod tests {
         let m = Motion::new(cfg).unwrap();
         let end = m.pose(m.duration_s()).pitch_rad;
         assert!((end - (-1.0)).abs() < 1e-6, "{end}");
-        let peak = (0..1000)
-            .map(|i| m.pose(i as f64 * m.duration_s() / 999.0).pitch_rad)
-            .fold(f64::MIN, f64::max);
+        let peak =
+            (0..1000).map(|i| m.pose(i as f64 * m.duration_s() / 999.0).pitch_rad).fold(f64::MIN, f64::max);
         assert!((peak - (-0.2)).abs() < 2e-3, "{peak}");
         // Speed varies by about +-20 %.
         let rates: Vec<f64> = (1..400)

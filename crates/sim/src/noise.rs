@@ -86,9 +86,7 @@ impl NoiseConfig {
             }
             RangeNoise::Lidar { sigma_m, relative } => {
                 if !(0.0..=1.0).contains(&sigma_m) || !(0.0..=0.5).contains(&relative) {
-                    return Err(format!(
-                        "lidar noise {sigma_m} m + {relative} of range is out of bounds"
-                    ));
+                    return Err(format!("lidar noise {sigma_m} m + {relative} of range is out of bounds"));
                 }
             }
         }
@@ -110,7 +108,7 @@ pub struct Noise {
 impl Noise {
     /// A new source; `max_range_m` bounds the spurious returns.
     pub fn new(cfg: NoiseConfig, max_range_m: f64) -> Noise {
-        Noise { rng: ChaCha8Rng::seed_from_u64(cfg.seed ^ 0x6e6f_6973_65), cfg, max_range_m }
+        Noise { rng: ChaCha8Rng::seed_from_u64(cfg.seed ^ 0x006e_6f69_7365), cfg, max_range_m }
     }
 
     fn gauss(&mut self) -> f64 {
@@ -139,9 +137,7 @@ impl Noise {
                 }
                 sensor.range_from_offset_px(px).filter(|&m| m <= self.max_range_m * 1.5)
             }
-            RangeNoise::Lidar { sigma_m, relative } => {
-                Some((r + (sigma_m + relative * r) * g).max(0.0))
-            }
+            RangeNoise::Lidar { sigma_m, relative } => Some((r + (sigma_m + relative * r) * g).max(0.0)),
         }
     }
 

@@ -35,8 +35,7 @@ impl SamplingConfig {
         if !(self.max_range_m > 0.2 && self.max_range_m <= 100.0) {
             return Err(format!("maximum range {} m is outside 0.2..=100 m", self.max_range_m));
         }
-        if !(self.max_incidence_rad > 0.0 && self.max_incidence_rad < std::f64::consts::FRAC_PI_2)
-        {
+        if !(self.max_incidence_rad > 0.0 && self.max_incidence_rad < std::f64::consts::FRAC_PI_2) {
             return Err("maximum incidence must be between 0 and 90 deg".into());
         }
         Ok(())

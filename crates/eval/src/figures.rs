@@ -1,0 +1,177 @@
+//! The paper's figures and the standard charts of vcane.
+
+use std::path::Path;
+
+use vcane_core::Sensor;
+use vcane_sim::{
+    Motion, MotionConfig, NoiseConfig, Profile, SamplingConfig, Scene, TransitionKind, library, simulate,
+};
+
+use crate::plot::{Chart, Series, Style, colors, render_svg};
+
+/// Chart of a simulated profile against time: measured ranges, true range, true transitions.
+pub fn profile_chart(title: &str, profile: &Profile) -> Chart {
+    let measured = profile.samples.iter().map(|s| (s.t_s, s.measured.range_m.unwrap_or(f64::NAN))).collect();
+    let truth = profile.samples.iter().map(|s| (s.t_s, s.true_range_m.unwrap_or(f64::NAN))).collect();
+    let mut series = vec![
+        Series::new("true range", truth, Style::ThinLine, colors::GREY),
+        Series::new("measured range", measured, Style::Dots, colors::BLACK),
+    ];
+    for (name, color, pick) in [
+        ("true jump", colors::RED, &[TransitionKind::JumpNearer, TransitionKind::JumpFarther][..]),
+        ("true crease", colors::GREEN, &[TransitionKind::Crease][..]),
+    ] {
+        let marks: Vec<(f64, f64)> = profile
+            .transitions
+            .iter()
+            .filter(|t| t.hazard && pick.contains(&t.kind))
+            .map(|t| (t.t_s, 0.0))
+            .collect();
+        if !marks.is_empty() {
+            series.push(Series::new(name, marks, Style::VerticalMarks, color));
+        }
+    }
+    Chart {
+        title: title.to_string(),
+        x_label: "time (s)".into(),
+        y_label: "range (m)".into(),
+        series,
+        y_range: None,
+    }
+}
+
+/// Chart of a design: range step (Eq 3) and quantisation sigma (Eq 12) against distance.
+pub fn design_chart(sensor: &Sensor, from_m: f64, to_m: f64) -> Chart {
+    let n = 200;
+    let pts = |f: &dyn Fn(f64) -> f64| -> Vec<(f64, f64)> {
+        (0..=n)
+            .map(|i| {
+                let d = from_m + (to_m - from_m) * i as f64 / n as f64;
+                (d, f(d) * 1e3)
+            })
+            .collect()
+    };
+    Chart {
+        title: format!(
+            "Range resolution: B = {:.1} mm, beta = {:.2} deg, f = {:.2} mm",
+            sensor.baseline_m * 1e3,
+            sensor.vergence_rad.to_degrees(),
+            sensor.focal_m * 1e3
+        ),
+        x_label: "distance D (m)".into(),
+        y_label: "mm".into(),
+        series: vec![
+            Series::new(
+                "range step DeltaD, Eq (3)",
+                pts(&|d| sensor.range_step_m(d)),
+                Style::Line,
+                colors::BLUE,
+            ),
+            Series::new(
+                "sigma = DeltaD/sqrt(12), Eq (12)",
+                pts(&|d| sensor.quantisation_sigma_m(d)),
+                Style::Line,
+                colors::RED,
+            ),
+        ],
+        y_range: None,
+    }
+}
+
+/// The three curves of the paper's Figure 1.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Figure1 {
+    /// Pitch of each sample, degrees.
+    pub pitch_deg: Vec<f64>,
+    /// Range for (wall, step, drop-off), `NaN` where there is no return.
+    pub ranges_m: [Vec<f64>; 3],
+}
+
+/// Compute Figure 1: an ideal upward pivot about the sensor's optical centre, at 0.6 deg a
+/// sample, in front of the `fig1-wall`, `fig1-step` and `fig1-dropoff` scenes (rotation axis at
+/// 1 m, step 20 cm).
+pub fn figure1() -> Result<Figure1, String> {
+    let mut ranges: [Vec<f64>; 3] = Default::default();
+    let mut pitch_deg = Vec::new();
+    for (k, name) in ["fig1-wall", "fig1-step", "fig1-dropoff"].iter().enumerate() {
+        let scene: Scene = library::builtin(name).map_err(|e| e.to_string())?;
+        let d = scene.device;
+        // 6 deg/s sampled at 10 Hz: 0.6 deg a sample.
+        let cfg = MotionConfig::ideal(
+            d.wrist_height_m,
+            d.pitch_start_deg.to_radians(),
+            d.pitch_end_deg.to_radians(),
+            6f64.to_radians(),
+        );
+        let motion = Motion::new(cfg)?;
+        let sampling = SamplingConfig { rate_hz: 10.0, max_range_m: 20.0, ..Default::default() };
+        let p = simulate(&scene, &motion, &sampling, &NoiseConfig::EXACT)?;
+        if k == 0 {
+            pitch_deg = p.samples.iter().map(|s| s.true_pitch_rad.to_degrees()).collect();
+        }
+        ranges[k] = p.samples.iter().map(|s| s.true_range_m.unwrap_or(f64::NAN)).collect();
+    }
+    Ok(Figure1 { pitch_deg, ranges_m: ranges })
+}
+
+/// Write Figure 1 as `figure1.svg` and `figure1.csv` into `dir`.
+pub fn write_figure1(fig: &Figure1, dir: &Path) -> Result<(), String> {
+    let pts = |k: usize| -> Vec<(f64, f64)> {
+        fig.pitch_deg.iter().copied().zip(fig.ranges_m[k].iter().copied()).collect()
+    };
+    let chart = Chart {
+        title: "Figure 1: range against pitch, upward pivot (axis at 1 m, 20 cm step)".into(),
+        x_label: "pitch (deg)".into(),
+        y_label: "range (m)".into(),
+        series: vec![
+            Series::new("wall (x)", pts(0), Style::Crosses, colors::BLUE),
+            Series::new("step (+)", pts(1), Style::Plus, colors::GREEN),
+            Series::new("drop-off (o)", pts(2), Style::Circles, colors::RED),
+        ],
+        y_range: Some((0.0, 6.0)),
+    };
+    render_svg(&chart, &dir.join("figure1.svg"))?;
+    let mut csv = String::from("pitch_deg,wall_range_m,step_range_m,dropoff_range_m\n");
+    let cell = |v: f64| if v.is_finite() { format!("{v}") } else { String::new() };
+    for (i, p) in fig.pitch_deg.iter().enumerate() {
+        csv += &format!(
+            "{p},{},{},{}\n",
+            cell(fig.ranges_m[0][i]),
+            cell(fig.ranges_m[1][i]),
+            cell(fig.ranges_m[2][i])
+        );
+    }
+    vcane_io::write_atomic(&dir.join("figure1.csv"), csv.as_bytes())
+        .map_err(|e| format!("cannot write {}: {e}", dir.join("figure1.csv").display()))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn figure1_has_the_papers_shape() {
+        let f = figure1().unwrap();
+        // 0.6 deg a sample.
+        let step = f.pitch_deg[1] - f.pitch_deg[0];
+        assert!((step - 0.6).abs() < 1e-9, "{step}");
+        let n = f.pitch_deg.len();
+        // Floor: all three agree at the start (1 m / sin(pitch)).
+        let r0 = 1.0 / (-f.pitch_deg[0]).to_radians().sin();
+        for k in 0..3 {
+            assert!((f.ranges_m[k][0] - r0).abs() < 1e-9);
+        }
+        // The drop-off is a discontinuity (jump farther); the step a cusp (continuous).
+        // (Below -20 deg pitch, where the floor's own range growth is small.)
+        let max_jump = |v: &Vec<f64>| {
+            (1..n)
+                .filter(|&i| f.pitch_deg[i] < -20.0 && v[i].is_finite() && v[i - 1].is_finite())
+                .map(|i| v[i] - v[i - 1])
+                .fold(0.0, f64::max)
+        };
+        assert!(max_jump(&f.ranges_m[2]) > 0.3, "drop-off jump {}", max_jump(&f.ranges_m[2]));
+        assert!(max_jump(&f.ranges_m[1]) < 0.15, "step is continuous");
+        // The wall's range stays bounded (about 2 m / cos(pitch)).
+        assert!(f.ranges_m[0][n - 1] < 2.1);
+    }
+}

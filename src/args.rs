@@ -1,0 +1,206 @@
+//! Option groups shared by several subcommands, and their conversion to library types.
+
+use anyhow::{Context, Result, bail};
+use clap::Args;
+use vcane_core::Sensor;
+use vcane_sim::{
+    Hand, Motion, MotionConfig, NoiseConfig, PitchNoise, RangeNoise, SamplingConfig, Scene, Trajectory,
+    library,
+};
+
+/// Parse a comma-separated list of numbers.
+pub fn parse_list(text: &str) -> Result<Vec<f64>, String> {
+    text.split(',')
+        .map(|t| t.trim())
+        .filter(|t| !t.is_empty())
+        .map(|t| t.parse::<f64>().map_err(|_| format!("{t:?} is not a number")))
+        .collect()
+}
+
+/// The triangulation sensor. Every option left out takes the paper's prototype value.
+#[derive(Args, Clone, Debug, Default)]
+pub struct SensorArgs {
+    /// Baseline between laser and camera, millimetres [prototype: 80].
+    #[arg(long, value_name = "MM")]
+    pub baseline_mm: Option<f64>,
+    /// Vergence of the laser towards the camera axis, degrees [prototype: 11.1].
+    #[arg(long, value_name = "DEG")]
+    pub vergence_deg: Option<f64>,
+    /// Focal length, millimetres [prototype: 6].
+    #[arg(long, value_name = "MM")]
+    pub focal_mm: Option<f64>,
+    /// Pixel pitch, micrometres [prototype: 4.65].
+    #[arg(long, value_name = "UM")]
+    pub pixel_pitch_um: Option<f64>,
+    /// Pixels along the baseline (epipolar) direction [prototype: 1024].
+    #[arg(long, value_name = "N")]
+    pub pixels: Option<u32>,
+    /// Full divergence of the laser beam, milliradians [prototype: 2].
+    #[arg(long, value_name = "MRAD")]
+    pub divergence_mrad: Option<f64>,
+}
+
+impl SensorArgs {
+    /// The sensor, with the prototype's values where options are absent (not validated).
+    pub fn sensor(&self) -> Sensor {
+        let p = Sensor::PROTOTYPE;
+        Sensor {
+            baseline_m: self.baseline_mm.map_or(p.baseline_m, |v| v * 1e-3),
+            vergence_rad: self.vergence_deg.map_or(p.vergence_rad, f64::to_radians),
+            focal_m: self.focal_mm.map_or(p.focal_m, |v| v * 1e-3),
+            pixel_pitch_m: self.pixel_pitch_um.map_or(p.pixel_pitch_m, |v| v * 1e-6),
+            pixels: self.pixels.unwrap_or(p.pixels),
+            divergence_rad: self.divergence_mrad.map_or(p.divergence_rad, |v| v * 1e-3),
+        }
+    }
+}
+
+/// A simulated pivot: scene, hand, trajectory, sampling and sensor noise.
+#[derive(Args, Clone, Debug)]
+pub struct SimArgs {
+    /// Built-in scene name (see `vcane scenes`) or path to a scene TOML file.
+    #[arg(long, value_name = "NAME|FILE")]
+    pub scene: String,
+    /// Sample rate, hertz (10-1000; a camera runs at 15-30, a 1-D lidar at 100 and more).
+    #[arg(long, default_value_t = 15.0, value_name = "HZ")]
+    pub rate_hz: f64,
+    /// Mean angular speed of the pivot, degrees per second (2-120).
+    #[arg(long, default_value_t = 20.0, value_name = "DEG_S")]
+    pub omega_deg_s: f64,
+    /// Pitch trajectory: `up` (one upward pivot), `up-down`, or `sweeps:N` (N up-and-down cycles).
+    #[arg(long, default_value = "up", value_name = "SHAPE")]
+    pub trajectory: String,
+    /// Seed of every random part (tremor, speed variation, noise); the same seed gives the same
+    /// profile.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Start pitch, degrees (negative is down) [default: the scene's suggestion].
+    #[arg(long, value_name = "DEG", allow_hyphen_values = true)]
+    pub pitch_start_deg: Option<f64>,
+    /// End pitch of the upward pivot, degrees [default: the scene's suggestion].
+    #[arg(long, value_name = "DEG", allow_hyphen_values = true)]
+    pub pitch_end_deg: Option<f64>,
+    /// Height of the wrist (pivot) axis above the floor, metres [default: the scene's].
+    #[arg(long, value_name = "M")]
+    pub wrist_height_m: Option<f64>,
+    /// Horizontal position of the wrist axis, metres [default: the scene's].
+    #[arg(long, value_name = "M", allow_hyphen_values = true)]
+    pub wrist_x_m: Option<f64>,
+    /// Sensor optical centre ahead of the wrist axis, metres (a hand holds it 0.08-0.18 ahead).
+    #[arg(long, default_value_t = 0.0, value_name = "M", allow_hyphen_values = true)]
+    pub offset_forward_m: f64,
+    /// Sensor optical centre above the wrist axis, metres.
+    #[arg(long, default_value_t = 0.0, value_name = "M", allow_hyphen_values = true)]
+    pub offset_up_m: f64,
+    /// Forward walking speed during the pivot, metres per second.
+    #[arg(long, default_value_t = 0.0, value_name = "M_S")]
+    pub walk_m_s: f64,
+    /// RMS hand tremor in pitch, degrees (a few tenths is typical), at 8-12 Hz.
+    #[arg(long, default_value_t = 0.0, value_name = "DEG")]
+    pub tremor_deg: f64,
+    /// Relative variation of angular speed within a sweep (0.2 = +-20%).
+    #[arg(long, default_value_t = 0.0, value_name = "FRACTION")]
+    pub speed_variation: f64,
+    /// Range noise: `none`, `camera:SIGMA_PX[,quantise]` (noise on the spot position, through
+    /// Eq 1 of the sensor given by the sensor options) or `lidar:SIGMA_M[,REL]` (sigma =
+    /// SIGMA_M + REL x range).
+    #[arg(long, default_value = "camera:0.25", value_name = "MODEL")]
+    pub noise: String,
+    /// Probability of a spurious return per sample.
+    #[arg(long, default_value_t = 0.0, value_name = "P")]
+    pub outliers: f64,
+    /// Probability of a dropped return per sample.
+    #[arg(long, default_value_t = 0.0, value_name = "P")]
+    pub dropouts: f64,
+    /// Gyro rate bias integrated into the reported pitch, degrees per second.
+    #[arg(long, default_value_t = 0.0, value_name = "DEG_S", allow_hyphen_values = true)]
+    pub gyro_bias_deg_s: f64,
+    /// White noise on the reported pitch, degrees.
+    #[arg(long, default_value_t = 0.0, value_name = "DEG")]
+    pub gyro_noise_deg: f64,
+    /// No return beyond this range, metres.
+    #[arg(long, default_value_t = 8.0, value_name = "M")]
+    pub max_range_m: f64,
+    #[command(flatten)]
+    pub sensor: SensorArgs,
+}
+
+/// Everything needed to run the simulator.
+pub struct SimSetup {
+    pub scene: Scene,
+    pub motion: Motion,
+    pub sampling: SamplingConfig,
+    pub noise: NoiseConfig,
+}
+
+impl SimArgs {
+    /// Parse the noise model.
+    pub fn range_noise(&self) -> Result<RangeNoise> {
+        let (kind, params) = self.noise.split_once(':').unwrap_or((self.noise.as_str(), ""));
+        let nums = |p: &str| -> Result<Vec<f64>> {
+            parse_list(&p.replace(",quantise", ""))
+                .map_err(|e| anyhow::anyhow!("--noise {}: {e}", self.noise))
+        };
+        Ok(match kind {
+            "none" | "exact" => RangeNoise::Exact,
+            "camera" => {
+                let v = nums(params)?;
+                RangeNoise::Camera {
+                    sensor: self.sensor.sensor(),
+                    sigma_px: v.first().copied().unwrap_or(0.25),
+                    quantise: params.contains("quantise"),
+                }
+            }
+            "lidar" => {
+                let v = nums(params)?;
+                RangeNoise::Lidar {
+                    sigma_m: v.first().copied().unwrap_or(0.01),
+                    relative: v.get(1).copied().unwrap_or(0.0),
+                }
+            }
+            _ => bail!(
+                "--noise {}: unknown model (use none, camera:SIGMA_PX or lidar:SIGMA_M[,REL])",
+                self.noise
+            ),
+        })
+    }
+
+    /// Load the scene and build the motion, sampling and noise.
+    pub fn setup(&self) -> Result<SimSetup> {
+        let scene = library::load(&self.scene)?;
+        let d = scene.device;
+        let trajectory = Trajectory::parse(&self.trajectory).map_err(anyhow::Error::msg)?;
+        let cfg = MotionConfig {
+            hand: Hand {
+                wrist_x_m: self.wrist_x_m.unwrap_or(d.wrist_x_m),
+                wrist_height_m: self.wrist_height_m.unwrap_or(d.wrist_height_m),
+                offset_forward_m: self.offset_forward_m,
+                offset_up_m: self.offset_up_m,
+                walk_speed_m_s: self.walk_m_s,
+            },
+            trajectory,
+            pitch_start_rad: self.pitch_start_deg.unwrap_or(d.pitch_start_deg).to_radians(),
+            pitch_end_rad: self.pitch_end_deg.unwrap_or(d.pitch_end_deg).to_radians(),
+            omega_rad_s: self.omega_deg_s.to_radians(),
+            speed_variation: self.speed_variation,
+            speed_variation_period_s: 1.5,
+            tremor_rms_rad: self.tremor_deg.to_radians(),
+            tremor_band_hz: (8.0, 12.0),
+            seed: self.seed,
+        };
+        let motion = Motion::new(cfg).map_err(anyhow::Error::msg).context("bad motion")?;
+        let sampling =
+            SamplingConfig { rate_hz: self.rate_hz, max_range_m: self.max_range_m, ..Default::default() };
+        let noise = NoiseConfig {
+            range: self.range_noise()?,
+            outlier_rate: self.outliers,
+            dropout_rate: self.dropouts,
+            pitch: PitchNoise {
+                bias_rad_s: self.gyro_bias_deg_s.to_radians(),
+                sigma_rad: self.gyro_noise_deg.to_radians(),
+            },
+            seed: self.seed,
+        };
+        Ok(SimSetup { scene, motion, sampling, noise })
+    }
+}

@@ -1,0 +1,6 @@
+//! One module per subcommand.
+pub mod demo;
+pub mod design;
+pub mod figure1;
+pub mod profile;
+pub mod scenes;

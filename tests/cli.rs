@@ -1,0 +1,237 @@
+//! The `vcane` binary tested as a process: real arguments, real files, real exit codes.
+
+use std::path::Path;
+use std::process::{Command, Output};
+
+fn vcane(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_vcane")).args(args).output().expect("vcane runs")
+}
+
+fn stdout(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stdout).into_owned()
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+#[test]
+fn design_json_for_the_prototype_meets_the_papers_requirements() {
+    let o = vcane(&["design", "--at", "0.5,1,2,3", "--json"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(v["meets_requirements"], true);
+    let table = v["table"].as_array().unwrap();
+    assert_eq!(table.len(), 4);
+    let at3 = &table[3];
+    assert_eq!(at3["range_m"], 3.0);
+    assert!((at3["delta_range_m"].as_f64().unwrap() - 0.08336).abs() < 5e-6);
+    assert!((at3["offset_px"].as_f64().unwrap() + 218.0).abs() < 0.05);
+    assert!((at3["sigma_m"].as_f64().unwrap() - 0.02406).abs() < 5e-6);
+    assert!((v["max_baseline_m"].as_f64().unwrap() - 0.3189).abs() < 5e-5);
+    assert!((v["max_vergence_rad"].as_f64().unwrap().to_degrees() - 21.64).abs() < 0.01);
+    assert!((v["nearest_range_m"].as_f64().unwrap() - 0.128).abs() < 5e-4);
+}
+
+#[test]
+fn design_text_reports_margins_and_rejects_impossible_designs() {
+    let o = vcane(&["design"]);
+    assert!(o.status.success());
+    let text = stdout(&o);
+    assert!(text.contains("Meets requirements: yes"), "{text}");
+    assert!(text.contains("83.36"), "{text}");
+
+    let o = vcane(&["design", "--max-step-mm", "50"]);
+    assert!(o.status.success());
+    assert!(stdout(&o).contains("Meets requirements: no"));
+
+    let o = vcane(&["design", "--baseline-mm", "80", "--vergence-deg", "30", "--focal-mm", "6"]);
+    assert!(!o.status.success());
+    assert!(stderr(&o).contains("Eq (4)"), "{}", stderr(&o));
+
+    let o = vcane(&["design", "--at", "1,x"]);
+    assert!(!o.status.success());
+    assert!(stderr(&o).contains("--at"), "{}", stderr(&o));
+}
+
+#[test]
+fn design_search_finds_the_prototype_lens_and_smaller_devices_first() {
+    let o = vcane(&["design", "--search", "--json", "--top", "50"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let designs = v["designs"].as_array().unwrap();
+    assert!(!designs.is_empty());
+    let b: Vec<f64> = designs.iter().map(|d| d["baseline_m"].as_f64().unwrap()).collect();
+    assert!(b.windows(2).all(|w| w[0] <= w[1]), "sorted smallest first: {b:?}");
+    for d in designs {
+        assert!(d["delta_range_at_dmax_m"].as_f64().unwrap() <= 0.1 + 1e-9);
+    }
+    // With the prototype's lens and vergence fixed, the smallest baseline is below its 80 mm.
+    let o = vcane(&["design", "--vergence-deg", "11.1", "--focal-mm", "6", "--json"]);
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let b = v["designs"][0]["baseline_m"].as_f64().unwrap();
+    assert!(b > 0.05 && b < 0.08, "{b}");
+}
+
+#[test]
+fn design_plot_is_an_svg() {
+    let dir = tempfile::tempdir().unwrap();
+    let p = dir.path().join("d.svg");
+    let o = vcane(&["design", "--plot", p.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(std::fs::read_to_string(&p).unwrap().starts_with("<svg"));
+}
+
+#[test]
+fn scenes_lists_the_library() {
+    let o = vcane(&["scenes"]);
+    assert!(o.status.success());
+    let text = stdout(&o);
+    for n in [
+        "wall",
+        "step-up",
+        "step-down",
+        "curb-up",
+        "curb-down",
+        "stairs-up",
+        "stairs-down",
+        "ramp",
+        "obstacle",
+        "fig1-wall",
+        "fig1-step",
+        "fig1-dropoff",
+    ] {
+        assert!(text.lines().any(|l| l.starts_with(n)), "{n} missing");
+    }
+    let o = vcane(&["scenes", "--show", "curb-up"]);
+    assert!(stdout(&o).contains("[[segment]]"));
+}
+
+fn read_csv(p: &Path) -> Vec<Vec<String>> {
+    std::fs::read_to_string(p).unwrap().lines().map(|l| l.split(',').map(str::to_string).collect()).collect()
+}
+
+#[test]
+fn profile_writes_csv_truth_and_plot_reproducibly() {
+    let dir = tempfile::tempdir().unwrap();
+    let run = |name: &str| {
+        let csv = dir.path().join(format!("{name}.csv"));
+        let truth = dir.path().join(format!("{name}.json"));
+        let plot = dir.path().join(format!("{name}.svg"));
+        let o = vcane(&[
+            "profile",
+            "--scene",
+            "curb-down",
+            "--rate-hz",
+            "30",
+            "--omega-deg-s",
+            "20",
+            "--trajectory",
+            "up-down",
+            "--offset-forward-m",
+            "0.12",
+            "--tremor-deg",
+            "0.3",
+            "--outliers",
+            "0.01",
+            "--dropouts",
+            "0.01",
+            "--seed",
+            "7",
+            "--out",
+            csv.to_str().unwrap(),
+            "--truth",
+            truth.to_str().unwrap(),
+            "--plot",
+            plot.to_str().unwrap(),
+        ]);
+        assert!(o.status.success(), "{}", stderr(&o));
+        (csv, truth, plot)
+    };
+    let (csv, truth, plot) = run("a");
+    let rows = read_csv(&csv);
+    assert_eq!(rows[0], ["t_s", "range_m", "pitch_rad"]);
+    assert!(rows.len() > 100);
+    let t: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&truth).unwrap()).unwrap();
+    let kinds: Vec<&str> = t["transitions"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|x| x["hazard"] == true)
+        .map(|x| x["kind"].as_str().unwrap())
+        .collect();
+    assert!(kinds.contains(&"jump_farther") && kinds.contains(&"jump_nearer"), "{kinds:?}");
+    assert_eq!(t["samples"].as_array().unwrap().len(), rows.len() - 1);
+    assert!(std::fs::read_to_string(plot).unwrap().starts_with("<svg"));
+    // Same seed, same profile.
+    let (csv2, _, _) = run("b");
+    assert_eq!(std::fs::read(&csv).unwrap(), std::fs::read(&csv2).unwrap());
+}
+
+#[test]
+fn profile_rejects_bad_scenes_and_impossible_geometry() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("p.csv");
+    let bad = dir.path().join("bad.toml");
+    std::fs::write(
+        &bad,
+        "name = \"b\"\nstart = [0.0, 0.0]\n\n[[segment]]\nkind = \"floor\"\nto = [\"x\", 0.0]\n",
+    )
+    .unwrap();
+    let o = vcane(&["profile", "--scene", bad.to_str().unwrap(), "--out", out.to_str().unwrap()]);
+    assert!(!o.status.success());
+    let e = stderr(&o);
+    assert!(e.contains("bad.toml:6"), "{e}");
+
+    let o = vcane(&[
+        "profile",
+        "--scene",
+        "curb-up",
+        "--wrist-height-m",
+        "0.05",
+        "--pitch-start-deg",
+        "-80",
+        "--offset-forward-m",
+        "0.1",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(!o.status.success());
+    assert!(stderr(&o).contains("inside the ground"), "{}", stderr(&o));
+
+    let o = vcane(&["profile", "--scene", "nope", "--out", out.to_str().unwrap()]);
+    assert!(!o.status.success());
+    assert!(stderr(&o).contains("no built-in scene"), "{}", stderr(&o));
+
+    let o = vcane(&["profile", "--scene", "wall", "--rate-hz", "5000", "--out", out.to_str().unwrap()]);
+    assert!(!o.status.success());
+    assert!(stderr(&o).contains("10..=1000"), "{}", stderr(&o));
+    assert!(!out.exists(), "nothing written on error");
+}
+
+#[test]
+fn figure1_and_demo_write_their_outputs() {
+    let dir = tempfile::tempdir().unwrap();
+    let o = vcane(&["figure1", "--out", dir.path().to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(dir.path().join("figure1.svg").exists());
+    let rows = read_csv(&dir.path().join("figure1.csv"));
+    assert_eq!(rows[0][0], "pitch_deg");
+
+    let demo = dir.path().join("demo");
+    let o = vcane(&["demo", "--out", demo.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    for f in ["profile.csv", "truth.json", "profile.svg"] {
+        assert!(demo.join(f).exists(), "{f}");
+    }
+    assert!(stdout(&o).contains("Crease"), "{}", stdout(&o));
+}
+
+#[test]
+fn every_subcommand_has_help() {
+    for sub in ["demo", "design", "scenes", "profile", "figure1"] {
+        let o = vcane(&[sub, "--help"]);
+        assert!(o.status.success(), "{sub}");
+        assert!(stdout(&o).contains("Usage"), "{sub}");
+    }
+}
