@@ -7,6 +7,7 @@
 //! - [`sample`]: the one range-sample type every source produces and every consumer reads.
 //! - [`plane`]: the planar-patch range identities of section 3 (Eq 8, 9) shared by the
 //!   simulator's tests and the trackers.
+//! - [`track`]: EKF trackers of the range profile and feature detection (section 3).
 #![cfg_attr(not(feature = "std"), no_std)]
 #![forbid(unsafe_code)]
 #![warn(missing_docs)]
@@ -14,6 +15,7 @@
 pub mod geometry;
 pub mod plane;
 pub mod sample;
+pub mod track;
 
 pub use geometry::{GeometryError, Sensor};
 pub use sample::RangeSample;

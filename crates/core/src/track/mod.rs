@@ -1,0 +1,383 @@
+//! Tracking the range profile and detecting the edges of planar patches (paper section 3).
+//!
+//! A [`Tracker`] runs a [`PlaneModel`] (the paper's gamma-free EKF, [`GammaFree`], or the
+//! known-angle EKF, [`KnownAngle`]) over the range samples and applies a decision rule to the
+//! validation gate (the normalised innovation squared against a chi-square threshold):
+//!
+//! - [`DecisionRule::FirstFailure`] is the paper's: the first sample outside the gate is a
+//!   feature, decided at once, and the model is re-initialised from it.
+//! - [`DecisionRule::Confirm`] holds the first failing sample as a candidate and decides with the
+//!   next sample: if that one fits the old surface again, the candidate was a one-sample glitch
+//!   (a spurious return) and is dropped; if it fails too, the candidate is the feature (decided
+//!   one sample later) and the model restarts from the two new samples.
+//!
+//! Samples without a return are reported and never filled in; the surface hypothesis survives a
+//! gap of at most `max_gap_samples` (so that an edge hidden by a dropout is still found), and
+//! a longer gap ends the track.
+//!
+//! Everything here is fixed-size and allocation-free.
+
+mod gamma_free;
+mod known_angle;
+mod noise;
+pub mod stats;
+
+pub use gamma_free::{GammaFree, eq10, eq10_jacobian};
+pub use known_angle::KnownAngle;
+pub use noise::ObservationNoise;
+
+use crate::sample::RangeSample;
+
+/// The prior prediction of the next observation.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Prediction {
+    /// Predicted range, metres.
+    pub range_m: f64,
+    /// Variance of the prediction (without observation noise), square metres.
+    pub variance_m2: f64,
+}
+
+/// A model of the range profile of one planar patch (the filter of a [`Tracker`]).
+pub trait PlaneModel {
+    /// Forget the current patch.
+    fn reset(&mut self);
+    /// Whether the model has seen enough samples to predict.
+    fn ready(&self) -> bool;
+    /// Feed a sample while not [`PlaneModel::ready`].
+    fn init(&mut self, pitch_rad: Option<f64>, z_m: f64, r_m2: f64);
+    /// Predict the next sample (at `pitch_rad`, when the model uses it); `None` when the model
+    /// cannot (e.g. the predicted beam misses the plane).
+    fn predict(&mut self, pitch_rad: Option<f64>) -> Option<Prediction>;
+    /// Correct the last prediction with its observation; returns the filtered range.
+    fn correct(&mut self, z_m: f64, r_m2: f64) -> f64;
+    /// Accept the last prediction without an observation (a rejected or missing sample).
+    fn coast(&mut self);
+}
+
+/// Either model, chosen at run time.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum AnyModel {
+    /// The paper's model.
+    GammaFree(GammaFree),
+    /// The known-angle model.
+    KnownAngle(KnownAngle),
+}
+
+macro_rules! dispatch {
+    ($self:ident, $m:ident => $e:expr) => {
+        match $self {
+            AnyModel::GammaFree($m) => $e,
+            AnyModel::KnownAngle($m) => $e,
+        }
+    };
+}
+
+impl PlaneModel for AnyModel {
+    fn reset(&mut self) {
+        dispatch!(self, m => m.reset())
+    }
+    fn ready(&self) -> bool {
+        dispatch!(self, m => m.ready())
+    }
+    fn init(&mut self, pitch_rad: Option<f64>, z_m: f64, r_m2: f64) {
+        dispatch!(self, m => m.init(pitch_rad, z_m, r_m2))
+    }
+    fn predict(&mut self, pitch_rad: Option<f64>) -> Option<Prediction> {
+        dispatch!(self, m => m.predict(pitch_rad))
+    }
+    fn correct(&mut self, z_m: f64, r_m2: f64) -> f64 {
+        dispatch!(self, m => m.correct(z_m, r_m2))
+    }
+    fn coast(&mut self) {
+        dispatch!(self, m => m.coast())
+    }
+}
+
+/// What kind of edge a feature is, from the local geometry.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum FeatureKind {
+    /// The range jumps nearer (a step up or an obstacle seen from above its edge, a drop-off's
+    /// edge on a downward pivot).
+    JumpNearer,
+    /// The range jumps farther (the edge of a drop-off or a step down).
+    JumpFarther,
+    /// The range is continuous and its slope changes (the foot or top of a riser or a wall).
+    Crease,
+}
+
+impl FeatureKind {
+    /// Snake-case name, as in the JSON formats.
+    pub fn name(self) -> &'static str {
+        match self {
+            FeatureKind::JumpNearer => "jump_nearer",
+            FeatureKind::JumpFarther => "jump_farther",
+            FeatureKind::Crease => "crease",
+        }
+    }
+}
+
+/// A detected feature: the edge of a planar patch.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Feature {
+    /// Index of the first sample on the new surface.
+    pub index: u64,
+    /// Index of the sample at which the detector decided (the user feels the cue here).
+    pub decided_index: u64,
+    /// Time of the feature sample, seconds.
+    pub t_s: f64,
+    /// Time of the deciding sample, seconds.
+    pub decided_t_s: f64,
+    /// Kind of edge.
+    pub kind: FeatureKind,
+    /// Range the old surface predicted at the feature sample, metres.
+    pub range_before_m: f64,
+    /// Range measured at the feature sample, metres.
+    pub range_after_m: f64,
+    /// Pitch at the feature sample, when known.
+    pub pitch_rad: Option<f64>,
+}
+
+/// How gate failures become features.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum DecisionRule {
+    /// The paper's rule: the first failure is a feature.
+    FirstFailure,
+    /// Confirm with the next sample; a single failure followed by a fit is a glitch.
+    Confirm,
+}
+
+/// What the tracker did with one sample.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Status {
+    /// No return: reported, never filled in.
+    NoReturn,
+    /// The model is collecting samples to start a track.
+    Initialising,
+    /// The sample fits the tracked surface.
+    Tracking,
+    /// The sample failed the gate and waits for the next one to decide.
+    Candidate,
+    /// The sample decided a feature (see [`Step::feature`]).
+    Decided,
+}
+
+/// The tracker's output for one sample.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Step {
+    /// Sample index (0-based, counting every sample pushed).
+    pub index: u64,
+    /// What happened.
+    pub status: Status,
+    /// Predicted range for this sample, when a track was running, metres.
+    pub predicted_m: Option<f64>,
+    /// Filtered range after the update, when the sample was accepted, metres.
+    pub filtered_m: Option<f64>,
+    /// Normalised innovation squared.
+    pub nis: Option<f64>,
+    /// A feature decided at this sample.
+    pub feature: Option<Feature>,
+    /// A previous candidate that this sample showed to be a one-sample glitch.
+    pub glitch_index: Option<u64>,
+}
+
+/// Tracker settings.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TrackerConfig {
+    /// Observation noise (Eq 12 or a lidar's).
+    pub noise: ObservationNoise,
+    /// Probability that a sample on the tracked plane passes the gate (the paper's 0.99).
+    pub gate_probability: f64,
+    /// Decision rule.
+    pub rule: DecisionRule,
+    /// Longest run of no-return samples the surface hypothesis survives.
+    pub max_gap_samples: u32,
+}
+
+#[derive(Clone, Copy, Debug)]
+struct Candidate {
+    index: u64,
+    t_s: f64,
+    z_m: f64,
+    r_m2: f64,
+    pitch_rad: Option<f64>,
+    predicted_m: f64,
+    innovation_m: f64,
+}
+
+/// A range-profile tracker: a plane model plus a decision rule.
+#[derive(Clone, Debug)]
+pub struct Tracker<M: PlaneModel> {
+    model: M,
+    cfg: TrackerConfig,
+    gate: f64,
+    next_index: u64,
+    gap: u32,
+    pending: Option<Candidate>,
+    /// Position (pitch, or index when unknown) of the last accepted sample.
+    last_pos: Option<f64>,
+}
+
+impl<M: PlaneModel> Tracker<M> {
+    /// A tracker over `model`.
+    pub fn new(model: M, cfg: TrackerConfig) -> Self {
+        let gate = stats::chi2_1dof_threshold(cfg.gate_probability);
+        Tracker { model, cfg, gate, next_index: 0, gap: 0, pending: None, last_pos: None }
+    }
+
+    /// The settings.
+    pub fn config(&self) -> &TrackerConfig {
+        &self.cfg
+    }
+
+    fn restart_from(&mut self, c: Option<&Candidate>) {
+        self.model.reset();
+        if let Some(c) = c {
+            self.model.init(c.pitch_rad, c.z_m, c.r_m2);
+        }
+    }
+
+    /// Process one sample (samples must come in time order).
+    pub fn push(&mut self, s: &RangeSample) -> Step {
+        let index = self.next_index;
+        self.next_index += 1;
+        let mut step = Step {
+            index,
+            status: Status::NoReturn,
+            predicted_m: None,
+            filtered_m: None,
+            nis: None,
+            feature: None,
+            glitch_index: None,
+        };
+        let z = match s.range_m {
+            Some(z) if z.is_finite() && z > 0.0 => z,
+            _ => {
+                self.gap += 1;
+                if self.gap > self.cfg.max_gap_samples {
+                    self.model.reset();
+                    self.pending = None;
+                } else if self.model.ready() {
+                    // Advance the time-indexed model across the missing sample.
+                    let _ = self.model.predict(s.pitch_rad);
+                    self.model.coast();
+                }
+                return step;
+            }
+        };
+        self.gap = 0;
+        let pos = s.pitch_rad.unwrap_or(index as f64);
+        let r = self.cfg.noise.variance_m2(z);
+        if !self.model.ready() {
+            self.model.init(s.pitch_rad, z, r);
+            self.pending = None;
+            self.last_pos = Some(pos);
+            step.status = Status::Initialising;
+            return step;
+        }
+        let Some(pred) = self.model.predict(s.pitch_rad) else {
+            // The model cannot predict here (the beam leaves the plane): start again.
+            self.restart_from(None);
+            self.model.init(s.pitch_rad, z, r);
+            self.pending = None;
+            self.last_pos = Some(pos);
+            step.status = Status::Initialising;
+            return step;
+        };
+        let nu = z - pred.range_m;
+        let nis = nu * nu / (pred.variance_m2 + r);
+        step.predicted_m = Some(pred.range_m);
+        step.nis = Some(nis);
+        let pass = nis <= self.gate;
+        let this = Candidate {
+            index,
+            t_s: s.t_s,
+            z_m: z,
+            r_m2: r,
+            pitch_rad: s.pitch_rad,
+            predicted_m: pred.range_m,
+            innovation_m: nu,
+        };
+        match (self.cfg.rule, self.pending.take()) {
+            (_, None) if pass => {
+                step.filtered_m = Some(self.model.correct(z, r));
+                step.status = Status::Tracking;
+                self.last_pos = Some(pos);
+            }
+            (DecisionRule::FirstFailure, _) => {
+                let kind = kind_first_failure(nu, pred.range_m, self.last_pos, pos);
+                step.feature = Some(feature(&this, index, s.t_s, kind));
+                step.status = Status::Decided;
+                self.restart_from(Some(&this));
+                self.last_pos = Some(pos);
+            }
+            (DecisionRule::Confirm, None) => {
+                self.model.coast();
+                self.pending = Some(this);
+                step.status = Status::Candidate;
+            }
+            (DecisionRule::Confirm, Some(c)) if pass => {
+                // The candidate was a one-sample glitch: the old surface goes on.
+                step.glitch_index = Some(c.index);
+                step.filtered_m = Some(self.model.correct(z, r));
+                step.status = Status::Tracking;
+                self.last_pos = Some(pos);
+            }
+            (DecisionRule::Confirm, Some(c)) => {
+                let c_pos = c.pitch_rad.unwrap_or(c.index as f64);
+                let kind = kind_confirmed(&c, c_pos, nu, pos, self.last_pos);
+                step.feature = Some(feature(&c, index, s.t_s, kind));
+                step.status = Status::Decided;
+                self.restart_from(Some(&c));
+                self.model.init(s.pitch_rad, z, r);
+                self.last_pos = Some(pos);
+            }
+        }
+        step
+    }
+}
+
+fn feature(c: &Candidate, decided_index: u64, decided_t_s: f64, kind: FeatureKind) -> Feature {
+    Feature {
+        index: c.index,
+        decided_index,
+        t_s: c.t_s,
+        decided_t_s,
+        kind,
+        range_before_m: c.predicted_m,
+        range_after_m: c.z_m,
+        pitch_rad: c.pitch_rad,
+    }
+}
+
+fn jump(innovation_m: f64) -> FeatureKind {
+    if innovation_m > 0.0 { FeatureKind::JumpFarther } else { FeatureKind::JumpNearer }
+}
+
+/// With one failing sample only: a deviation of more than 5 % of range is a jump.
+fn kind_first_failure(nu: f64, predicted_m: f64, _last: Option<f64>, _pos: f64) -> FeatureKind {
+    if nu.abs() > 0.05 * predicted_m { jump(nu) } else { FeatureKind::Crease }
+}
+
+/// With the candidate and the confirming sample: a crease's deviation from the old surface
+/// starts at zero at the edge and grows, so extrapolating the two deviations back must reach
+/// zero between the last accepted sample and the candidate; a jump's does not.
+fn kind_confirmed(c: &Candidate, c_pos: f64, nu: f64, pos: f64, last: Option<f64>) -> FeatureKind {
+    let e1 = c.innovation_m;
+    let same_sign = e1 * nu > 0.0;
+    if !same_sign || nu.abs() <= e1.abs() || (pos - c_pos).abs() < 1e-12 {
+        return jump(e1);
+    }
+    let zero = c_pos - e1 * (pos - c_pos) / (nu - e1);
+    let last = last.unwrap_or(c_pos - (pos - c_pos));
+    let span = c_pos - last;
+    if span.abs() < 1e-12 {
+        return jump(e1);
+    }
+    // Fraction of the way from the last good sample to the candidate where the deviation
+    // starts; a little before it allows for noise.
+    let frac = (zero - last) / span;
+    if frac > -0.5 { FeatureKind::Crease } else { jump(e1) }
+}
+
+#[cfg(test)]
+mod tests;

@@ -1,0 +1,104 @@
+//! Tests run with `std` (the default feature).
+use super::*;
+use crate::geometry::Sensor;
+use std::vec::Vec;
+
+fn cfg(rule: DecisionRule) -> TrackerConfig {
+    TrackerConfig {
+        noise: ObservationNoise::Constant { sigma_m: 0.005, relative: 0.0 },
+        gate_probability: 0.999,
+        rule,
+        max_gap_samples: 2,
+    }
+}
+
+/// Floor at 1 m below the pivot, then a wall at 2 m: pitch from -60 deg up, 1 deg a sample.
+fn floor_then_wall(n: usize) -> ([RangeSample; 64], usize) {
+    let mut out = [RangeSample::no_return(0.0); 64];
+    let mut edge = 0;
+    for (i, o) in out.iter_mut().enumerate().take(n) {
+        let th = (-60.0 + i as f64).to_radians();
+        let floor = -1.0 / libm::sin(th);
+        let wall = 2.0 / libm::cos(th);
+        let r = if floor < wall { floor } else { wall };
+        if floor >= wall && edge == 0 {
+            edge = i;
+        }
+        *o = RangeSample::new(i as f64 * 0.05, r).with_pitch(th);
+    }
+    (out, edge)
+}
+
+#[test]
+fn known_angle_finds_the_wall_foot_as_a_crease() {
+    let (samples, edge) = floor_then_wall(50);
+    let mut t = Tracker::new(KnownAngle::new(0.0, 0.0, 0.0, 0.0), cfg(DecisionRule::Confirm));
+    let feats: Vec<Feature> = samples[..50].iter().filter_map(|s| t.push(s).feature).collect();
+    assert_eq!(feats.len(), 1, "{feats:?}");
+    let f = feats[0];
+    assert_eq!(f.index as usize, edge);
+    assert_eq!(f.decided_index as usize, edge + 1);
+    assert_eq!(f.kind, FeatureKind::Crease);
+}
+
+#[test]
+fn a_single_glitch_is_not_a_feature_with_confirmation_but_is_for_the_paper() {
+    let (mut samples, _) = floor_then_wall(20);
+    samples[10].range_m = Some(3.0);
+    let mut t = Tracker::new(KnownAngle::new(0.0, 0.0, 0.0, 0.0), cfg(DecisionRule::Confirm));
+    let mut glitches = 0;
+    for s in &samples[..20] {
+        let st = t.push(s);
+        assert!(st.feature.is_none());
+        glitches += st.glitch_index.is_some() as u32;
+    }
+    assert_eq!(glitches, 1);
+    let mut t = Tracker::new(KnownAngle::new(0.0, 0.0, 0.0, 0.0), cfg(DecisionRule::FirstFailure));
+    let n = samples[..20].iter().filter(|s| t.push(s).feature.is_some()).count();
+    assert!(n >= 1);
+}
+
+#[test]
+fn gamma_free_finds_a_drop_off_as_a_jump_farther() {
+    // Constant-rate pivot over a floor 1 m below that drops by 20 cm at x = 1.5 m.
+    let mut t = Tracker::new(GammaFree::new(0.0, 0.0), cfg(DecisionRule::Confirm));
+    let mut found = None;
+    for i in 0..40 {
+        let th = (-60.0 + i as f64).to_radians();
+        let x_top = -1.0 / libm::tan(th);
+        let r = if x_top < 1.5 { -1.0 / libm::sin(th) } else { -1.2 / libm::sin(th) };
+        if let Some(f) = t.push(&RangeSample::new(i as f64 * 0.05, r)).feature {
+            found = Some(f);
+        }
+    }
+    let f = found.expect("a feature");
+    assert_eq!(f.kind, FeatureKind::JumpFarther);
+    assert!(f.range_after_m > f.range_before_m + 0.2);
+}
+
+#[test]
+fn no_return_is_never_filled_in_and_long_gaps_end_the_track() {
+    let (mut samples, _) = floor_then_wall(20);
+    for s in &mut samples[5..9] {
+        s.range_m = None;
+    }
+    let mut t = Tracker::new(KnownAngle::new(0.0, 0.0, 0.0, 0.0), cfg(DecisionRule::Confirm));
+    let steps: [Step; 20] = core::array::from_fn(|i| t.push(&samples[i]));
+    for st in &steps[5..9] {
+        assert_eq!(st.status, Status::NoReturn);
+        assert!(st.filtered_m.is_none() && st.predicted_m.is_none());
+    }
+    assert_eq!(steps[9].status, Status::Initialising, "a 4-sample gap ends the track");
+}
+
+#[test]
+fn eq12_noise_runs_with_the_prototype() {
+    let mut t = Tracker::new(
+        GammaFree::new(0.0, 0.0),
+        TrackerConfig { noise: ObservationNoise::eq12(Sensor::PROTOTYPE), ..cfg(DecisionRule::Confirm) },
+    );
+    let (samples, _) = floor_then_wall(20);
+    for s in &samples[..20] {
+        t.push(s);
+    }
+}
