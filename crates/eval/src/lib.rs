@@ -2,7 +2,13 @@
 //!
 //! - [`plot`]: the one charting helper (SVG).
 //! - [`figures`]: the paper's figures and the standard plots of profiles and designs.
+//! - [`suite`]: the generated evaluation suite; [`score`]: matching detections to the truth;
+//!   [`detectors`]: the detectors compared (the paper's filter, its extensions, baselines).
 #![warn(missing_docs)]
 
+pub mod detectors;
 pub mod figures;
 pub mod plot;
+pub mod report;
+pub mod score;
+pub mod suite;

@@ -20,11 +20,13 @@ pub struct KnownAngle {
     first: Option<(f64, f64, f64)>,
     ready: bool,
     pending: Option<(f64, Vector2<f64>, f64)>, // (pitch, H, h)
+    last_theta: f64,
     /// Sensor ahead of the pivot along the beam, metres.
     pub offset_forward_m: f64,
     /// Sensor above the pivot, perpendicular to the beam, metres.
     pub offset_up_m: f64,
-    /// Relative random walk of the plane per sample (0 = a perfect plane).
+    /// Relative random walk of the plane per square root of radian swept (0 = a perfect plane):
+    /// per radian, not per sample, so that it means the same at any sample rate.
     pub plane_noise: f64,
     /// Noise of the pitch readings, radians (adds `(dh/dtheta)^2 sigma^2` to the variance).
     pub pitch_sigma_rad: f64,
@@ -39,6 +41,7 @@ impl KnownAngle {
             first: None,
             ready: false,
             pending: None,
+            last_theta: 0.0,
             offset_forward_m,
             offset_up_m,
             plane_noise,
@@ -106,6 +109,7 @@ impl PlaneModel for KnownAngle {
                 self.p = j1 * j1.transpose() * r1 + j2 * j2.transpose() * r_m2;
                 self.ready = true;
                 self.first = None;
+                self.last_theta = theta;
             }
             _ => self.first = Some((theta, z_m, r_m2)), // degenerate pair: start again from here
         }
@@ -114,7 +118,7 @@ impl PlaneModel for KnownAngle {
     fn predict(&mut self, pitch_rad: Option<f64>) -> Option<Prediction> {
         let theta = pitch_rad?;
         let (h, grad, dtheta) = self.observe(theta)?;
-        let q = self.plane_noise * self.plane_noise * self.x.norm_squared();
+        let q = self.plane_noise * self.plane_noise * (theta - self.last_theta).abs() * self.x.norm_squared();
         self.p += Matrix2::identity() * q;
         let var = (grad.transpose() * self.p * grad)[0]
             + dtheta * dtheta * self.pitch_sigma_rad * self.pitch_sigma_rad;
@@ -130,6 +134,7 @@ impl PlaneModel for KnownAngle {
         self.x += k * (z_m - h);
         let p = self.p - k * ph.transpose();
         self.p = 0.5 * (p + p.transpose());
+        self.last_theta = theta;
         self.observe(theta).map_or(z_m, |o| o.0)
     }
 

@@ -191,6 +191,28 @@ pub struct TrackerConfig {
     pub rule: DecisionRule,
     /// Longest run of no-return samples the surface hypothesis survives.
     pub max_gap_samples: u32,
+    /// Drift test for creases (with [`DecisionRule::Confirm`]): a two-sided CUSUM of the
+    /// normalised innovations of accepted samples, `g = max(0, g + e - drift)`; a crease is
+    /// declared when `g` exceeds `threshold`, at the sample where `g` last left zero.
+    /// A threshold of 0 disables it.
+    pub cusum: Cusum,
+}
+
+/// Parameters of the crease drift test.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Cusum {
+    /// Allowance per sample, in standard deviations.
+    pub drift: f64,
+    /// Decision threshold, in standard deviations (0 disables the test).
+    pub threshold: f64,
+    /// Largest contribution of one sample, in standard deviations (so that no single sample
+    /// decides alone: that is the gate's job).
+    pub clip: f64,
+}
+
+impl Cusum {
+    /// No drift test.
+    pub const OFF: Cusum = Cusum { drift: 0.0, threshold: 0.0, clip: 0.0 };
 }
 
 #[derive(Clone, Copy, Debug)]
@@ -204,6 +226,54 @@ struct Candidate {
     innovation_m: f64,
 }
 
+const HISTORY: usize = 32;
+
+/// The accepted samples of the current track, newest last (fixed capacity).
+#[derive(Clone, Copy, Debug)]
+struct History {
+    items: [Option<Candidate>; HISTORY],
+    next: usize,
+}
+
+impl History {
+    const EMPTY: History = History { items: [None; HISTORY], next: 0 };
+
+    fn push(&mut self, c: Candidate) {
+        self.items[self.next % HISTORY] = Some(c);
+        self.next += 1;
+    }
+
+    fn clear(&mut self) {
+        *self = History::EMPTY;
+    }
+
+    /// Samples with index >= `from`, oldest first.
+    fn since(&self, from: u64) -> impl Iterator<Item = Candidate> + '_ {
+        let n = self.next.min(HISTORY);
+        (0..n).filter_map(move |k| self.items[(self.next - n + k) % HISTORY]).filter(move |c| c.index >= from)
+    }
+}
+
+#[derive(Clone, Copy, Debug, Default)]
+struct Side {
+    g: f64,
+    start: Option<Candidate>,
+}
+
+impl Side {
+    /// Add `e` (already signed for this side); returns the change point when over threshold.
+    fn add(&mut self, e: f64, c: &Candidate, p: &Cusum) -> Option<Candidate> {
+        let before = self.g;
+        self.g = (self.g + e.clamp(-p.clip, p.clip) - p.drift).max(0.0);
+        if self.g <= 0.0 {
+            self.start = None;
+        } else if before <= 0.0 {
+            self.start = Some(*c);
+        }
+        if self.g > p.threshold { self.start } else { None }
+    }
+}
+
 /// A range-profile tracker: a plane model plus a decision rule.
 #[derive(Clone, Debug)]
 pub struct Tracker<M: PlaneModel> {
@@ -215,13 +285,27 @@ pub struct Tracker<M: PlaneModel> {
     pending: Option<Candidate>,
     /// Position (pitch, or index when unknown) of the last accepted sample.
     last_pos: Option<f64>,
+    history: History,
+    up: Side,
+    down: Side,
 }
 
 impl<M: PlaneModel> Tracker<M> {
     /// A tracker over `model`.
     pub fn new(model: M, cfg: TrackerConfig) -> Self {
         let gate = stats::chi2_1dof_threshold(cfg.gate_probability);
-        Tracker { model, cfg, gate, next_index: 0, gap: 0, pending: None, last_pos: None }
+        Tracker {
+            model,
+            cfg,
+            gate,
+            next_index: 0,
+            gap: 0,
+            pending: None,
+            last_pos: None,
+            history: History::EMPTY,
+            up: Side::default(),
+            down: Side::default(),
+        }
     }
 
     /// The settings.
@@ -229,11 +313,32 @@ impl<M: PlaneModel> Tracker<M> {
         &self.cfg
     }
 
-    fn restart_from(&mut self, c: Option<&Candidate>) {
+    /// Start a new track from the given samples (oldest first).
+    fn restart(&mut self, samples: impl IntoIterator<Item = Candidate>) {
         self.model.reset();
-        if let Some(c) = c {
+        self.history.clear();
+        self.up = Side::default();
+        self.down = Side::default();
+        self.pending = None;
+        for c in samples {
+            self.feed(c);
+        }
+    }
+
+    /// Feed an accepted sample to the model (initialising or correcting).
+    fn feed(&mut self, c: Candidate) {
+        if self.model.ready() {
+            if self.model.predict(c.pitch_rad).is_some() {
+                self.model.correct(c.z_m, c.r_m2);
+            } else {
+                self.model.reset();
+                self.model.init(c.pitch_rad, c.z_m, c.r_m2);
+            }
+        } else {
             self.model.init(c.pitch_rad, c.z_m, c.r_m2);
         }
+        self.last_pos = Some(c.pitch_rad.unwrap_or(c.index as f64));
+        self.history.push(c);
     }
 
     /// Process one sample (samples must come in time order).
@@ -254,8 +359,7 @@ impl<M: PlaneModel> Tracker<M> {
             _ => {
                 self.gap += 1;
                 if self.gap > self.cfg.max_gap_samples {
-                    self.model.reset();
-                    self.pending = None;
+                    self.restart([]);
                 } else if self.model.ready() {
                     // Advance the time-indexed model across the missing sample.
                     let _ = self.model.predict(s.pitch_rad);
@@ -267,48 +371,58 @@ impl<M: PlaneModel> Tracker<M> {
         self.gap = 0;
         let pos = s.pitch_rad.unwrap_or(index as f64);
         let r = self.cfg.noise.variance_m2(z);
-        if !self.model.ready() {
-            self.model.init(s.pitch_rad, z, r);
-            self.pending = None;
-            self.last_pos = Some(pos);
-            step.status = Status::Initialising;
-            return step;
-        }
-        let Some(pred) = self.model.predict(s.pitch_rad) else {
-            // The model cannot predict here (the beam leaves the plane): start again.
-            self.restart_from(None);
-            self.model.init(s.pitch_rad, z, r);
-            self.pending = None;
-            self.last_pos = Some(pos);
-            step.status = Status::Initialising;
-            return step;
-        };
-        let nu = z - pred.range_m;
-        let nis = nu * nu / (pred.variance_m2 + r);
-        step.predicted_m = Some(pred.range_m);
-        step.nis = Some(nis);
-        let pass = nis <= self.gate;
-        let this = Candidate {
+        let mut this = Candidate {
             index,
             t_s: s.t_s,
             z_m: z,
             r_m2: r,
             pitch_rad: s.pitch_rad,
-            predicted_m: pred.range_m,
-            innovation_m: nu,
+            predicted_m: z,
+            innovation_m: 0.0,
         };
+        if !self.model.ready() {
+            self.pending = None;
+            self.feed(this);
+            step.status = Status::Initialising;
+            return step;
+        }
+        let Some(pred) = self.model.predict(s.pitch_rad) else {
+            // The model cannot predict here (the beam leaves the plane): start again.
+            self.restart([this]);
+            step.status = Status::Initialising;
+            return step;
+        };
+        let nu = z - pred.range_m;
+        let s2 = pred.variance_m2 + r;
+        let nis = nu * nu / s2;
+        step.predicted_m = Some(pred.range_m);
+        step.nis = Some(nis);
+        this.predicted_m = pred.range_m;
+        this.innovation_m = nu;
+        let pass = nis <= self.gate;
         match (self.cfg.rule, self.pending.take()) {
             (_, None) if pass => {
                 step.filtered_m = Some(self.model.correct(z, r));
                 step.status = Status::Tracking;
                 self.last_pos = Some(pos);
+                self.history.push(this);
+                if self.cfg.rule == DecisionRule::Confirm && self.cfg.cusum.threshold > 0.0 {
+                    let e = nu / libm::sqrt(s2);
+                    let p = self.cfg.cusum;
+                    let hit = self.up.add(e, &this, &p).or(self.down.add(-e, &this, &p));
+                    if let Some(start) = hit {
+                        step.feature = Some(feature(&start, index, s.t_s, FeatureKind::Crease));
+                        step.status = Status::Decided;
+                        let h = self.history;
+                        self.restart(h.since(start.index));
+                    }
+                }
             }
             (DecisionRule::FirstFailure, _) => {
-                let kind = kind_first_failure(nu, pred.range_m, self.last_pos, pos);
+                let kind = kind_first_failure(nu, pred.range_m);
                 step.feature = Some(feature(&this, index, s.t_s, kind));
                 step.status = Status::Decided;
-                self.restart_from(Some(&this));
-                self.last_pos = Some(pos);
+                self.restart([this]);
             }
             (DecisionRule::Confirm, None) => {
                 self.model.coast();
@@ -321,15 +435,14 @@ impl<M: PlaneModel> Tracker<M> {
                 step.filtered_m = Some(self.model.correct(z, r));
                 step.status = Status::Tracking;
                 self.last_pos = Some(pos);
+                self.history.push(this);
             }
             (DecisionRule::Confirm, Some(c)) => {
                 let c_pos = c.pitch_rad.unwrap_or(c.index as f64);
                 let kind = kind_confirmed(&c, c_pos, nu, pos, self.last_pos);
                 step.feature = Some(feature(&c, index, s.t_s, kind));
                 step.status = Status::Decided;
-                self.restart_from(Some(&c));
-                self.model.init(s.pitch_rad, z, r);
-                self.last_pos = Some(pos);
+                self.restart([c, this]);
             }
         }
         step
@@ -354,7 +467,7 @@ fn jump(innovation_m: f64) -> FeatureKind {
 }
 
 /// With one failing sample only: a deviation of more than 5 % of range is a jump.
-fn kind_first_failure(nu: f64, predicted_m: f64, _last: Option<f64>, _pos: f64) -> FeatureKind {
+fn kind_first_failure(nu: f64, predicted_m: f64) -> FeatureKind {
     if nu.abs() > 0.05 * predicted_m { jump(nu) } else { FeatureKind::Crease }
 }
 

@@ -9,6 +9,7 @@ fn cfg(rule: DecisionRule) -> TrackerConfig {
         gate_probability: 0.999,
         rule,
         max_gap_samples: 2,
+        cusum: Cusum::OFF,
     }
 }
 

@@ -1,0 +1,142 @@
+//! The detectors compared on the evaluation suite: the paper's filter and its extensions (all
+//! built from `vcane_core::track`), and a plain second-difference baseline.
+
+use serde::Serialize;
+use vcane_core::RangeSample;
+use vcane_core::track::{
+    AnyModel, Cusum, DecisionRule, Feature, FeatureKind, GammaFree, KnownAngle, ObservationNoise, Tracker,
+    TrackerConfig,
+};
+
+/// Which plane model a tracker runs.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum ModelChoice {
+    /// Range only (Eq 9-10).
+    GammaFree,
+    /// Pitch known for every sample.
+    KnownAngle,
+}
+
+/// A detector configuration.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub enum DetectorSpec {
+    /// Feature where `|D[n] - 2 D[n-1] + D[n-2]|` exceeds `k` times its noise.
+    SecondDifference {
+        /// Threshold in standard deviations.
+        k: f64,
+    },
+    /// A tracker.
+    Tracker {
+        /// Plane model.
+        model: ModelChoice,
+        /// Decision rule.
+        rule: DecisionRuleChoice,
+        /// Gate probability.
+        gate: f64,
+        /// Process noise (relative step noise for gamma-free, plane random walk for known-angle).
+        process_noise: f64,
+        /// Pivot offset assumed, metres (forward).
+        offset_forward_m: f64,
+    },
+}
+
+/// Serializable mirror of [`DecisionRule`].
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum DecisionRuleChoice {
+    /// The paper's.
+    FirstFailure,
+    /// With confirmation.
+    Confirm,
+}
+
+impl DecisionRuleChoice {
+    fn rule(self) -> DecisionRule {
+        match self {
+            DecisionRuleChoice::FirstFailure => DecisionRule::FirstFailure,
+            DecisionRuleChoice::Confirm => DecisionRule::Confirm,
+        }
+    }
+}
+
+/// Build the core tracker for a spec.
+pub fn build_tracker(
+    model: ModelChoice,
+    rule: DecisionRuleChoice,
+    gate: f64,
+    process_noise: f64,
+    offset_forward_m: f64,
+    noise: ObservationNoise,
+    pitch_sigma_rad: f64,
+) -> Tracker<AnyModel> {
+    let m = match model {
+        ModelChoice::GammaFree => AnyModel::GammaFree(GammaFree::new(offset_forward_m, process_noise)),
+        ModelChoice::KnownAngle => {
+            AnyModel::KnownAngle(KnownAngle::new(offset_forward_m, 0.0, process_noise, pitch_sigma_rad))
+        }
+    };
+    Tracker::new(
+        m,
+        TrackerConfig {
+            noise,
+            gate_probability: gate,
+            rule: rule.rule(),
+            max_gap_samples: 2,
+            cusum: Cusum { drift: 1.0, threshold: 6.0, clip: 4.0 },
+        },
+    )
+}
+
+/// Run a detector over samples.
+pub fn run_detector(spec: &DetectorSpec, samples: &[RangeSample], noise: ObservationNoise) -> Vec<Feature> {
+    match *spec {
+        DetectorSpec::SecondDifference { k } => second_difference(samples, noise, k),
+        DetectorSpec::Tracker { model, rule, gate, process_noise, offset_forward_m } => {
+            let mut t = build_tracker(model, rule, gate, process_noise, offset_forward_m, noise, 0.0005);
+            let strip = model == ModelChoice::GammaFree;
+            samples
+                .iter()
+                .filter_map(|s| {
+                    let s = if strip { RangeSample { pitch_rad: None, ..*s } } else { *s };
+                    t.push(&s).feature
+                })
+                .collect()
+        }
+    }
+}
+
+/// The baseline: a second-difference threshold with a refractory period of two samples.
+pub fn second_difference(samples: &[RangeSample], noise: ObservationNoise, k: f64) -> Vec<Feature> {
+    let mut out = Vec::new();
+    let mut last_fire: Option<usize> = None;
+    for i in 2..samples.len() {
+        let (Some(a), Some(b), Some(c)) =
+            (samples[i - 2].range_m, samples[i - 1].range_m, samples[i].range_m)
+        else {
+            continue;
+        };
+        let dd = c - 2.0 * b + a;
+        // Variance of the second difference of independent readings: 1 + 4 + 1.
+        let sigma = (noise.variance_m2(a) + 4.0 * noise.variance_m2(b) + noise.variance_m2(c)).sqrt();
+        if dd.abs() > k * sigma && last_fire.is_none_or(|l| i > l + 2) {
+            last_fire = Some(i);
+            let kind = if (c - b).abs() > 2.0 * (b - a).abs() + 3.0 * sigma {
+                if c > b { FeatureKind::JumpFarther } else { FeatureKind::JumpNearer }
+            } else {
+                FeatureKind::Crease
+            };
+            out.push(Feature {
+                index: i as u64,
+                decided_index: i as u64,
+                t_s: samples[i].t_s,
+                decided_t_s: samples[i].t_s,
+                kind,
+                range_before_m: 2.0 * b - a,
+                range_after_m: c,
+                pitch_rad: samples[i].pitch_rad,
+            });
+        }
+    }
+    out
+}

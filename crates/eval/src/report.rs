@@ -1,0 +1,89 @@
+//! Tables of evaluation results for the terminal and the README.
+
+use std::collections::BTreeMap;
+use std::fmt::Write;
+
+use crate::suite::{RunResult, Summary, summarise};
+
+fn row(label: &str, s: &Summary) -> String {
+    format!(
+        "| {label} | {} | {} | {:.1}% | {:.3} | {} | {} | {:.0}% |\n",
+        s.runs,
+        s.hazards,
+        100.0 * s.recall,
+        s.false_alarms_per_sweep,
+        s.median_delay_jump_samples.map_or("-".into(), |d| format!("{d:.1}")),
+        s.median_delay_crease_ms.map_or("-".into(), |d| format!("{d:.0}")),
+        100.0 * s.kind_accuracy
+    )
+}
+
+const HEADER: &str = "| group | sweeps | hazards | recall | false/sweep | median delay, jumps (samples) | median delay, creases (ms) | kind right |\n|---|---|---|---|---|---|---|---|\n";
+
+/// A Markdown table grouped by `key` (detector name first).
+pub fn table_by<K: Ord + std::fmt::Display>(results: &[RunResult], key: impl Fn(&RunResult) -> K) -> String {
+    let mut groups: BTreeMap<K, Vec<&RunResult>> = BTreeMap::new();
+    for r in results {
+        groups.entry(key(r)).or_default().push(r);
+    }
+    let mut out = String::from(HEADER);
+    for (k, rs) in groups {
+        out += &row(&k.to_string(), &summarise(rs.iter().copied()));
+    }
+    out
+}
+
+/// The standard report: per detector and hand; then per detector, hand and angular speed; then
+/// per detector, hand and sensor; then per detector, hand and hazard class.
+pub fn standard(results: &[RunResult], detector_order: &[&str]) -> String {
+    let pos = |d: &str| detector_order.iter().position(|x| *x == d).unwrap_or(usize::MAX);
+    let mut out = String::new();
+    let _ = writeln!(out, "### By detector and hand\n");
+    out += &table_by(results, |r| format!("{:02} {} / {}", pos(r.detector), r.detector, r.run.hand.name()));
+    let _ = writeln!(out, "\n### By angular speed\n");
+    out += &table_by(results, |r| {
+        format!(
+            "{:02} {} / {} / {:>3} deg/s",
+            pos(r.detector),
+            r.detector,
+            r.run.hand.name(),
+            r.run.omega_deg_s
+        )
+    });
+    let _ = writeln!(out, "\n### By sensor and rate\n");
+    out += &table_by(results, |r| {
+        format!("{:02} {} / {} / {}", pos(r.detector), r.detector, r.run.hand.name(), r.run.sensor.name())
+    });
+    out.replace("| 0", "| ").replace("| 1", "| 1")
+}
+
+/// Per hazard class for each detector and hand (recall and kind accuracy per class).
+pub fn by_class(results: &[RunResult], detector_order: &[&str]) -> String {
+    let pos = |d: &str| detector_order.iter().position(|x| *x == d).unwrap_or(usize::MAX);
+    let mut groups: BTreeMap<(usize, String, String), (usize, usize, usize)> = BTreeMap::new();
+    for r in results {
+        for h in &r.score.hazards {
+            let e = groups
+                .entry((
+                    pos(r.detector),
+                    r.detector.to_string(),
+                    format!("{} / {}", r.run.hand.name(), h.class.name()),
+                ))
+                .or_default();
+            e.0 += 1;
+            e.1 += h.found as usize;
+            e.2 += (h.kind_correct == Some(true)) as usize;
+        }
+    }
+    let mut out =
+        String::from("| detector | hand / class | hazards | recall | kind right |\n|---|---|---|---|---|\n");
+    for ((_, d, k), (n, f, ok)) in groups {
+        let _ = writeln!(
+            out,
+            "| {d} | {k} | {n} | {:.1}% | {:.0}% |",
+            100.0 * f as f64 / n.max(1) as f64,
+            100.0 * ok as f64 / f.max(1) as f64
+        );
+    }
+    out
+}
