@@ -20,15 +20,16 @@ fn row(label: &str, s: &Summary) -> String {
 
 const HEADER: &str = "| group | sweeps | hazards | recall | false/sweep | median delay, jumps (samples) | median delay, creases (ms) | kind right |\n|---|---|---|---|---|---|---|---|\n";
 
-/// A Markdown table grouped by `key` (detector name first).
-pub fn table_by<K: Ord + std::fmt::Display>(results: &[RunResult], key: impl Fn(&RunResult) -> K) -> String {
-    let mut groups: BTreeMap<K, Vec<&RunResult>> = BTreeMap::new();
+/// A Markdown table grouped by `key`, which gives a sort key and the row's label.
+pub fn table_by<K: Ord>(results: &[RunResult], key: impl Fn(&RunResult) -> (K, String)) -> String {
+    let mut groups: BTreeMap<K, (String, Vec<&RunResult>)> = BTreeMap::new();
     for r in results {
-        groups.entry(key(r)).or_default().push(r);
+        let (k, label) = key(r);
+        groups.entry(k).or_insert_with(|| (label, Vec::new())).1.push(r);
     }
     let mut out = String::from(HEADER);
-    for (k, rs) in groups {
-        out += &row(&k.to_string(), &summarise(rs.iter().copied()));
+    for (label, rs) in groups.values() {
+        out += &row(label, &summarise(rs.iter().copied()));
     }
     out
 }
@@ -39,22 +40,24 @@ pub fn standard(results: &[RunResult], detector_order: &[&str]) -> String {
     let pos = |d: &str| detector_order.iter().position(|x| *x == d).unwrap_or(usize::MAX);
     let mut out = String::new();
     let _ = writeln!(out, "### By detector and hand\n");
-    out += &table_by(results, |r| format!("{:02} {} / {}", pos(r.detector), r.detector, r.run.hand.name()));
+    out += &table_by(results, |r| {
+        ((pos(r.detector), r.run.hand), format!("{} / {}", r.detector, r.run.hand.name()))
+    });
     let _ = writeln!(out, "\n### By angular speed\n");
     out += &table_by(results, |r| {
-        format!(
-            "{:02} {} / {} / {:>3} deg/s",
-            pos(r.detector),
-            r.detector,
-            r.run.hand.name(),
-            r.run.omega_deg_s
+        (
+            (pos(r.detector), r.run.hand, (r.run.omega_deg_s * 10.0) as i64),
+            format!("{} / {} / {} deg/s", r.detector, r.run.hand.name(), r.run.omega_deg_s),
         )
     });
     let _ = writeln!(out, "\n### By sensor and rate\n");
     out += &table_by(results, |r| {
-        format!("{:02} {} / {} / {}", pos(r.detector), r.detector, r.run.hand.name(), r.run.sensor.name())
+        (
+            (pos(r.detector), r.run.hand, r.run.sensor),
+            format!("{} / {} / {}", r.detector, r.run.hand.name(), r.run.sensor.name()),
+        )
     });
-    out.replace("| 0", "| ").replace("| 1", "| 1")
+    out
 }
 
 /// Per hazard class for each detector and hand (recall and kind accuracy per class).

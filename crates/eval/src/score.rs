@@ -168,12 +168,12 @@ pub fn score(truth: &[Transition], features: &[Feature], rate_hz: f64, samples: 
                 if matched[gi].is_some() {
                     out.duplicates += 1;
                 } else {
-                    let ok = match (class, f.kind) {
-                        (Class::Crease, FeatureKind::Crease) => true,
-                        (Class::JumpNearer, FeatureKind::JumpNearer) => true,
-                        (Class::JumpFarther, FeatureKind::JumpFarther) => true,
-                        _ => false,
-                    };
+                    let ok = matches!(
+                        (class, f.kind),
+                        (Class::Crease, FeatureKind::Crease)
+                            | (Class::JumpNearer, FeatureKind::JumpNearer)
+                            | (Class::JumpFarther, FeatureKind::JumpFarther)
+                    );
                     matched[gi] = Some((d as i64 - at as i64, ok));
                 }
             }
