@@ -53,22 +53,6 @@ fn main() {
     let t = std::time::Instant::now();
     let res = evaluate(&runs, &dets).unwrap();
     eprintln!("{} runs in {:.1} s", runs.len(), t.elapsed().as_secs_f64());
-    println!(
-        "{}",
-        vcane_eval::report::table_by(&res, |r| {
-            let l = format!("{} / {}", r.detector, r.run.hand.name());
-            (l.clone(), l)
-        })
-    );
+    println!("{}", vcane_eval::report::standard(&res, &names));
     println!("{}", vcane_eval::report::by_class(&res, &names));
-    println!(
-        "{}",
-        vcane_eval::report::table_by(&res, |r| format!(
-            "{} / {} / {} / {}",
-            r.detector,
-            r.run.hand.name(),
-            r.run.sensor.name(),
-            r.run.omega_deg_s
-        ))
-    );
 }
