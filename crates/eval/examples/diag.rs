@@ -15,11 +15,17 @@ fn main() {
     let omega: f64 = a.get(3).and_then(|s| s.parse().ok()).unwrap_or(20.0);
     let hand = if a.get(4).map(String::as_str) == Some("paper") { HandClass::Paper } else { HandClass::Real };
     let seeds: u64 = a.get(5).and_then(|s| s.parse().ok()).unwrap_or(2);
+    let model = match std::env::var("DET").as_deref() {
+        Ok("ro") => M::RangeOnly,
+        Ok("gf") => M::GammaFree,
+        _ => M::KnownAngle,
+    };
+    let pn: f64 = std::env::var("PN").ok().and_then(|s| s.parse().ok()).unwrap_or(0.002);
     let spec = DetectorSpec::Tracker {
-        model: M::KnownAngle,
+        model,
         rule: R::Confirm,
         gate: 0.999,
-        process_noise: 0.002,
+        process_noise: pn,
         offset_forward_m: hand.nominal_offset_m(),
     };
     for run in suite(hand, &[omega], &[sensor], seeds) {

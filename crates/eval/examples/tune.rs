@@ -27,6 +27,19 @@ fn main() {
             },
         },
         NamedDetector {
+            name: "range-only",
+            spec: |h| DetectorSpec::Tracker {
+                model: M::RangeOnly,
+                rule: R::Confirm,
+                gate: 0.999,
+                process_noise: match h {
+                    HandClass::Real => 0.3f64.to_radians(),
+                    HandClass::Paper => 0.02f64.to_radians(),
+                },
+                offset_forward_m: h.nominal_offset_m(),
+            },
+        },
+        NamedDetector {
             name: "ka-first",
             spec: |h| DetectorSpec::Tracker {
                 model: M::KnownAngle,

@@ -4,8 +4,8 @@
 use serde::Serialize;
 use vcane_core::RangeSample;
 use vcane_core::track::{
-    AnyModel, Cusum, DecisionRule, Feature, FeatureKind, GammaFree, KnownAngle, ObservationNoise, Tracker,
-    TrackerConfig,
+    AnyModel, Cusum, DecisionRule, Feature, FeatureKind, GammaFree, KnownAngle, ObservationNoise, RangeOnly,
+    Tracker, TrackerConfig,
 };
 
 /// Which plane model a tracker runs.
@@ -16,6 +16,8 @@ pub enum ModelChoice {
     GammaFree,
     /// Pitch known for every sample.
     KnownAngle,
+    /// Range only, with angle, rate and tremor modelled.
+    RangeOnly,
 }
 
 /// A detector configuration.
@@ -75,6 +77,9 @@ pub fn build_tracker(
         ModelChoice::KnownAngle => {
             AnyModel::KnownAngle(KnownAngle::new(offset_forward_m, 0.0, process_noise, pitch_sigma_rad))
         }
+        ModelChoice::RangeOnly => {
+            AnyModel::RangeOnly(RangeOnly::new(offset_forward_m, process_noise, 0.02, 0.01))
+        }
     };
     Tracker::new(
         m,
@@ -94,7 +99,7 @@ pub fn run_detector(spec: &DetectorSpec, samples: &[RangeSample], noise: Observa
         DetectorSpec::SecondDifference { k } => second_difference(samples, noise, k),
         DetectorSpec::Tracker { model, rule, gate, process_noise, offset_forward_m } => {
             let mut t = build_tracker(model, rule, gate, process_noise, offset_forward_m, noise, 0.0005);
-            let strip = model == ModelChoice::GammaFree;
+            let strip = model != ModelChoice::KnownAngle;
             samples
                 .iter()
                 .filter_map(|s| {

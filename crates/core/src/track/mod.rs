@@ -1,7 +1,7 @@
 //! Tracking the range profile and detecting the edges of planar patches (paper section 3).
 //!
-//! A [`Tracker`] runs a [`PlaneModel`] (the paper's gamma-free EKF, [`GammaFree`], or the
-//! known-angle EKF, [`KnownAngle`]) over the range samples and applies a decision rule to the
+//! A [`Tracker`] runs a [`PlaneModel`] (the paper's gamma-free EKF, [`GammaFree`]; the
+//! known-angle EKF, [`KnownAngle`]; or the range-only EKF with tremor, [`RangeOnly`]) over the range samples and applies a decision rule to the
 //! validation gate (the normalised innovation squared against a chi-square threshold):
 //!
 //! - [`DecisionRule::FirstFailure`] is the paper's: the first sample outside the gate is a
@@ -20,11 +20,13 @@
 mod gamma_free;
 mod known_angle;
 mod noise;
+mod range_only;
 pub mod stats;
 
 pub use gamma_free::{GammaFree, eq10, eq10_jacobian};
 pub use known_angle::KnownAngle;
 pub use noise::ObservationNoise;
+pub use range_only::RangeOnly;
 
 use crate::sample::RangeSample;
 
@@ -61,6 +63,8 @@ pub enum AnyModel {
     GammaFree(GammaFree),
     /// The known-angle model.
     KnownAngle(KnownAngle),
+    /// The range-only model with tremor.
+    RangeOnly(RangeOnly),
 }
 
 macro_rules! dispatch {
@@ -68,6 +72,7 @@ macro_rules! dispatch {
         match $self {
             AnyModel::GammaFree($m) => $e,
             AnyModel::KnownAngle($m) => $e,
+            AnyModel::RangeOnly($m) => $e,
         }
     };
 }

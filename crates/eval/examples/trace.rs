@@ -1,0 +1,47 @@
+//! Print a tracker's steps on one suite run: `trace SCENE TRAJ OMEGA HAND SEEDIDX MODEL PN`.
+use vcane_core::RangeSample;
+use vcane_eval::detectors::{DecisionRuleChoice as R, ModelChoice as M, build_tracker};
+use vcane_eval::suite::{HandClass, SensorClass, suite};
+
+fn main() {
+    let a: Vec<String> = std::env::args().collect();
+    let hand = if a[4] == "paper" { HandClass::Paper } else { HandClass::Real };
+    let omega: f64 = a[3].parse().unwrap();
+    let k: usize = a[5].parse().unwrap();
+    let model = match a[6].as_str() {
+        "ro" => M::RangeOnly,
+        "gf" => M::GammaFree,
+        _ => M::KnownAngle,
+    };
+    let pn: f64 = a[7].parse().unwrap();
+    let runs: Vec<_> = suite(hand, &[omega], &[SensorClass::Camera15], 3)
+        .into_iter()
+        .filter(|r| r.scene == a[1] && r.trajectory == a[2])
+        .collect();
+    let run = &runs[k];
+    let (p, _) = run.simulate().unwrap();
+    let mut t = build_tracker(
+        model,
+        R::Confirm,
+        0.999,
+        pn,
+        hand.nominal_offset_m(),
+        SensorClass::Camera15.observation_noise(),
+        0.0005,
+    );
+    for s in &p.samples {
+        let m =
+            if model == M::KnownAngle { s.measured } else { RangeSample { pitch_rad: None, ..s.measured } };
+        let st = t.push(&m);
+        println!(
+            "{:>4} th {:7.2} z {:?} pred {:?} nis {:?} {:?} {}",
+            s.index,
+            s.true_pitch_rad.to_degrees(),
+            s.measured.range_m.map(|r| (r * 1e4).round() / 1e4),
+            st.predicted_m.map(|r| (r * 1e4).round() / 1e4),
+            st.nis.map(|r| (r * 10.0).round() / 10.0),
+            st.status,
+            st.feature.map_or(String::new(), |f| format!("FEATURE {:?} at {}", f.kind, f.index))
+        );
+    }
+}
