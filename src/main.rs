@@ -32,6 +32,10 @@ enum Command {
     Profile(Box<cmd::profile::ProfileArgs>),
     /// Reproduce the paper's Figure 1 (range against pitch for a wall, a step and a drop-off).
     Figure1(cmd::figure1::Figure1Args),
+    /// Track a range profile and detect curbs, steps and drop-offs.
+    Detect(Box<cmd::detect::DetectArgs>),
+    /// Score the feature detectors on the simulated suite.
+    Eval(cmd::eval::EvalArgs),
 }
 
 fn main() -> ExitCode {
@@ -42,6 +46,8 @@ fn main() -> ExitCode {
         Command::Scenes(a) => cmd::scenes::run(a),
         Command::Profile(a) => cmd::profile::run(*a),
         Command::Figure1(a) => cmd::figure1::run(a),
+        Command::Detect(a) => cmd::detect::run(*a),
+        Command::Eval(a) => cmd::eval::run(a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -86,6 +86,7 @@ pub fn build_tracker(
         TrackerConfig {
             noise,
             gate_probability: gate,
+            confirm_gate_probability: gate.max(0.999),
             rule: rule.rule(),
             max_gap_samples: 2,
             cusum: Cusum { drift: 1.0, threshold: 6.0, clip: 4.0 },
@@ -144,4 +145,76 @@ pub fn second_difference(samples: &[RangeSample], noise: ObservationNoise, k: f6
         }
     }
     out
+}
+
+use crate::suite::{HandClass, NamedDetector};
+
+/// The detectors `vcane eval` compares, baselines first.
+pub fn standard_detectors() -> Vec<NamedDetector> {
+    vec![
+        NamedDetector { name: "second-difference", spec: |_| DetectorSpec::SecondDifference { k: 4.0 } },
+        NamedDetector {
+            name: "paper",
+            spec: |_| DetectorSpec::Tracker {
+                model: ModelChoice::GammaFree,
+                rule: DecisionRuleChoice::FirstFailure,
+                gate: 0.99,
+                process_noise: 0.0,
+                offset_forward_m: 0.0,
+            },
+        },
+        NamedDetector {
+            name: "paper+process-noise",
+            spec: |_| DetectorSpec::Tracker {
+                model: ModelChoice::GammaFree,
+                rule: DecisionRuleChoice::FirstFailure,
+                gate: 0.99,
+                process_noise: 0.3,
+                offset_forward_m: 0.0,
+            },
+        },
+        NamedDetector {
+            name: "gamma-free+confirm",
+            spec: |h| DetectorSpec::Tracker {
+                model: ModelChoice::GammaFree,
+                rule: DecisionRuleChoice::Confirm,
+                gate: 0.999,
+                process_noise: 0.3,
+                offset_forward_m: h.nominal_offset_m(),
+            },
+        },
+        NamedDetector {
+            name: "range-only",
+            spec: |h| DetectorSpec::Tracker {
+                model: ModelChoice::RangeOnly,
+                rule: DecisionRuleChoice::Confirm,
+                gate: 0.999,
+                process_noise: match h {
+                    HandClass::Real => 0.3f64.to_radians(),
+                    HandClass::Paper => 0.02f64.to_radians(),
+                },
+                offset_forward_m: h.nominal_offset_m(),
+            },
+        },
+        NamedDetector {
+            name: "known-angle, paper rule",
+            spec: |h| DetectorSpec::Tracker {
+                model: ModelChoice::KnownAngle,
+                rule: DecisionRuleChoice::FirstFailure,
+                gate: 0.99,
+                process_noise: 0.0,
+                offset_forward_m: h.nominal_offset_m(),
+            },
+        },
+        NamedDetector {
+            name: "known-angle+confirm",
+            spec: |h| DetectorSpec::Tracker {
+                model: ModelChoice::KnownAngle,
+                rule: DecisionRuleChoice::Confirm,
+                gate: 0.99,
+                process_noise: 0.002,
+                offset_forward_m: h.nominal_offset_m(),
+            },
+        },
+    ]
 }

@@ -175,3 +175,37 @@ mod tests {
         assert!(f.ranges_m[0][n - 1] < 2.1);
     }
 }
+
+/// Chart in the style of the paper's Figures 5-7: raw measurements (black dots), filtered range
+/// (blue circles), detected features (red diamonds), and, when given, the true transitions.
+pub fn detection_chart(
+    title: &str,
+    samples: &[vcane_core::RangeSample],
+    filtered_m: &[Option<f64>],
+    features: &[vcane_core::track::Feature],
+    truth_t_s: &[f64],
+) -> Chart {
+    let raw = samples.iter().map(|s| (s.t_s, s.range_m.unwrap_or(f64::NAN))).collect();
+    let filt = samples.iter().zip(filtered_m).filter_map(|(s, f)| f.map(|f| (s.t_s, f))).collect();
+    let feats = features.iter().map(|f| (f.t_s, f.range_after_m)).collect();
+    let mut series = vec![
+        Series::new("measured range", raw, Style::Dots, colors::BLACK),
+        Series::new("filtered range", filt, Style::Circles, colors::BLUE),
+        Series::new("detected features", feats, Style::Diamonds, colors::RED),
+    ];
+    if !truth_t_s.is_empty() {
+        series.push(Series::new(
+            "true hazards",
+            truth_t_s.iter().map(|&t| (t, 0.0)).collect(),
+            Style::VerticalMarks,
+            colors::GREEN,
+        ));
+    }
+    Chart {
+        title: title.to_string(),
+        x_label: "time (s)".into(),
+        y_label: "range (m)".into(),
+        series,
+        y_range: None,
+    }
+}

@@ -1,10 +1,12 @@
 //! vcane-io: the file formats of vcane and safe ways to write them.
 //!
 //! - [`profile_csv`]: the range-profile CSV that every tool reads and writes.
+//! - [`features`]: the feature-event JSON Lines format.
 //! - [`atomic`]: write files so that a crash never leaves a half-written output.
 #![warn(missing_docs)]
 
 pub mod atomic;
+pub mod features;
 pub mod profile_csv;
 
 pub use atomic::{write_atomic, write_json_atomic};

@@ -192,6 +192,9 @@ pub struct TrackerConfig {
     pub noise: ObservationNoise,
     /// Probability that a sample on the tracked plane passes the gate (the paper's 0.99).
     pub gate_probability: f64,
+    /// With [`DecisionRule::Confirm`], the gate the sample after a candidate must also fail for
+    /// the candidate to become a feature (a stricter one keeps chance pairs out).
+    pub confirm_gate_probability: f64,
     /// Decision rule.
     pub rule: DecisionRule,
     /// Longest run of no-return samples the surface hypothesis survives.
@@ -285,6 +288,7 @@ pub struct Tracker<M: PlaneModel> {
     model: M,
     cfg: TrackerConfig,
     gate: f64,
+    confirm_gate: f64,
     next_index: u64,
     gap: u32,
     pending: Option<Candidate>,
@@ -299,10 +303,12 @@ impl<M: PlaneModel> Tracker<M> {
     /// A tracker over `model`.
     pub fn new(model: M, cfg: TrackerConfig) -> Self {
         let gate = stats::chi2_1dof_threshold(cfg.gate_probability);
+        let confirm_gate = stats::chi2_1dof_threshold(cfg.confirm_gate_probability);
         Tracker {
             model,
             cfg,
             gate,
+            confirm_gate,
             next_index: 0,
             gap: 0,
             pending: None,
@@ -404,7 +410,7 @@ impl<M: PlaneModel> Tracker<M> {
         step.nis = Some(nis);
         this.predicted_m = pred.range_m;
         this.innovation_m = nu;
-        let pass = nis <= self.gate;
+        let pass = nis <= if self.pending.is_some() { self.confirm_gate } else { self.gate };
         match (self.cfg.rule, self.pending.take()) {
             (_, None) if pass => {
                 step.filtered_m = Some(self.model.correct(z, r));

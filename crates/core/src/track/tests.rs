@@ -7,6 +7,7 @@ fn cfg(rule: DecisionRule) -> TrackerConfig {
     TrackerConfig {
         noise: ObservationNoise::Constant { sigma_m: 0.005, relative: 0.0 },
         gate_probability: 0.999,
+        confirm_gate_probability: 0.999,
         rule,
         max_gap_samples: 2,
         cusum: Cusum::OFF,

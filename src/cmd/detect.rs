@@ -1,0 +1,181 @@
+//! `vcane detect`: track a range profile and report features.
+
+use std::io::Write;
+use std::path::PathBuf;
+
+use anyhow::{Context, Result, bail};
+use clap::{Args, ValueEnum};
+use vcane_core::track::{Feature, ObservationNoise};
+use vcane_eval::detectors::{DecisionRuleChoice, ModelChoice, build_tracker};
+
+use crate::args::{SensorArgs, parse_list};
+
+#[derive(Clone, Copy, Debug, ValueEnum)]
+pub enum ModelArg {
+    /// `known-angle` when the input has a `pitch_rad` column, else `range-only`.
+    Auto,
+    /// The paper's filter (Eq 9-11).
+    GammaFree,
+    /// Plane tracking with the pitch of every sample (gyro, encoder, scanner bearing).
+    KnownAngle,
+    /// Range only, with the angle, the rate and hand tremor as hidden states.
+    RangeOnly,
+}
+
+#[derive(Clone, Copy, Debug, ValueEnum)]
+pub enum RuleArg {
+    /// Confirm a gate failure with the next sample; one-sample glitches are dropped; a drift test
+    /// finds gentle creases.
+    Confirm,
+    /// The paper's rule: the first gate failure is a feature.
+    Paper,
+}
+
+/// Track a range profile (the CSV of `vcane profile` or `vcane range`) and detect the edges of
+/// planar patches: curbs, steps, drop-offs.
+///
+/// Writes one JSON object per line per feature (`index`, `decided_index`, `t_s`, `decided_t_s`,
+/// `kind`, `range_m`, `range_before_m`, `pitch_rad`), to standard output unless `--out` is given.
+#[derive(Args)]
+pub struct DetectArgs {
+    /// Input range-profile CSV (`t_s`, `range_m` empty for no return, optional `pitch_rad`).
+    #[arg(long, value_name = "FILE")]
+    input: PathBuf,
+    /// Plane model.
+    #[arg(long, value_enum, default_value_t = ModelArg::Auto)]
+    model: ModelArg,
+    /// Decision rule.
+    #[arg(long, value_enum, default_value_t = RuleArg::Confirm)]
+    rule: RuleArg,
+    /// Gate probability: a sample on the tracked plane passes with this probability (the
+    /// paper's 0.99). With `confirm`, the sample after a candidate must fail a 0.999 gate too.
+    #[arg(long, value_name = "P")]
+    gate: Option<f64>,
+    /// Observation noise: `camera` (Eq 12 for the sensor given by the sensor options, the
+    /// paper's prototype by default) or `const:SIGMA_M[,REL]` (sigma = SIGMA_M + REL x range,
+    /// for 1-D lidars and scanners).
+    #[arg(long, default_value = "camera", value_name = "MODEL")]
+    noise: String,
+    /// Sensor optical centre ahead of the wrist (pivot) axis, metres; a hand-held device sits
+    /// 0.08-0.18 ahead. Use 0 for a scanner rotating about its own centre.
+    #[arg(long, default_value_t = 0.13, value_name = "M", allow_hyphen_values = true)]
+    offset_forward_m: f64,
+    /// Process noise [default: 0.3 relative step noise for gamma-free, 0.002 plane random walk
+    /// per sqrt(rad) for known-angle; for range-only use --tremor-deg].
+    #[arg(long, value_name = "Q")]
+    process_noise: Option<f64>,
+    /// RMS hand tremor the range-only model allows, degrees.
+    #[arg(long, default_value_t = 0.3, value_name = "DEG")]
+    tremor_deg: f64,
+    /// Write features here (JSON Lines) instead of standard output.
+    #[arg(long, value_name = "FILE")]
+    out: Option<PathBuf>,
+    /// Plot measurements, filtered range and features as SVG (the style of the paper's
+    /// Figures 5-7).
+    #[arg(long, value_name = "FILE.svg")]
+    plot: Option<PathBuf>,
+    /// Report and skip malformed rows instead of stopping at the first.
+    #[arg(long)]
+    keep_going: bool,
+    #[command(flatten)]
+    sensor: SensorArgs,
+}
+
+pub fn parse_noise(text: &str, sensor: &SensorArgs) -> Result<ObservationNoise> {
+    if text == "camera" {
+        let s = sensor.sensor();
+        s.validate().map_err(|e| anyhow::anyhow!("--noise camera: {e}"))?;
+        return Ok(ObservationNoise::eq12(s));
+    }
+    if let Some(p) = text.strip_prefix("const:") {
+        let v = parse_list(p).map_err(|e| anyhow::anyhow!("--noise {text}: {e}"))?;
+        let sigma_m = *v.first().ok_or_else(|| anyhow::anyhow!("--noise {text}: missing SIGMA_M"))?;
+        let relative = v.get(1).copied().unwrap_or(0.0);
+        if !(sigma_m > 0.0 && relative >= 0.0) {
+            bail!("--noise {text}: SIGMA_M must be positive and REL non-negative");
+        }
+        return Ok(ObservationNoise::Constant { sigma_m, relative });
+    }
+    bail!("--noise {text}: use camera or const:SIGMA_M[,REL]")
+}
+
+pub fn run(a: DetectArgs) -> Result<()> {
+    let noise = parse_noise(&a.noise, &a.sensor)?;
+    let read = vcane_io::read_profile(&a.input, a.keep_going)?;
+    for e in &read.skipped {
+        eprintln!("skipped: {e}");
+    }
+    let model = match a.model {
+        ModelArg::Auto if read.has_pitch => ModelChoice::KnownAngle,
+        ModelArg::Auto => ModelChoice::RangeOnly,
+        ModelArg::GammaFree => ModelChoice::GammaFree,
+        ModelArg::KnownAngle => ModelChoice::KnownAngle,
+        ModelArg::RangeOnly => ModelChoice::RangeOnly,
+    };
+    if model == ModelChoice::KnownAngle && !read.has_pitch {
+        bail!("{}: --model known-angle needs a pitch_rad column", a.input.display());
+    }
+    let rule = match a.rule {
+        RuleArg::Confirm => DecisionRuleChoice::Confirm,
+        RuleArg::Paper => DecisionRuleChoice::FirstFailure,
+    };
+    let gate = a.gate.unwrap_or(0.99);
+    if !(gate > 0.5 && gate < 1.0) {
+        bail!("--gate {gate} must be between 0.5 and 1");
+    }
+    let q = match model {
+        ModelChoice::RangeOnly => a.tremor_deg.to_radians(),
+        ModelChoice::GammaFree => a.process_noise.unwrap_or(0.3),
+        ModelChoice::KnownAngle => a.process_noise.unwrap_or(0.002),
+    };
+    let mut tracker = build_tracker(model, rule, gate, q, a.offset_forward_m, noise, 0.0005);
+    let samples: Vec<_> = read
+        .rows
+        .iter()
+        .map(|r| {
+            let mut s = r.sample;
+            if model != ModelChoice::KnownAngle {
+                s.pitch_rad = None;
+            }
+            s
+        })
+        .collect();
+    let mut features: Vec<Feature> = Vec::new();
+    let mut filtered = Vec::with_capacity(samples.len());
+    for s in &samples {
+        let st = tracker.push(s);
+        filtered.push(st.filtered_m);
+        features.extend(st.feature);
+    }
+    match &a.out {
+        Some(p) => {
+            vcane_io::atomic::write_atomic_with(p, |w| vcane_io::features::write_features(w, &features))
+                .with_context(|| format!("cannot write {}", p.display()))?
+        }
+        None => {
+            let mut out = std::io::stdout().lock();
+            vcane_io::features::write_features(&mut out, &features)?;
+            out.flush()?;
+        }
+    }
+    if let Some(p) = &a.plot {
+        let orig: Vec<_> = read.rows.iter().map(|r| r.sample).collect();
+        let chart = vcane_eval::figures::detection_chart(
+            &format!("Features in {}", a.input.display()),
+            &orig,
+            &filtered,
+            &features,
+            &[],
+        );
+        vcane_eval::plot::render_svg(&chart, p).map_err(anyhow::Error::msg)?;
+    }
+    eprintln!(
+        "{}: {} samples ({} without a return), model {:?}, {} features",
+        a.input.display(),
+        samples.len(),
+        samples.iter().filter(|s| s.range_m.is_none()).count(),
+        model,
+        features.len()
+    );
+    Ok(())
+}

@@ -1,0 +1,118 @@
+//! `vcane eval`: the detection suite against the simulator's truth.
+
+use std::path::PathBuf;
+
+use anyhow::{Context, Result, bail};
+use clap::Args;
+use serde::Serialize;
+use vcane_eval::detectors::standard_detectors;
+use vcane_eval::plot::{Chart, Series, Style, render_svg};
+use vcane_eval::suite::{HandClass, RunResult, SensorClass, Summary, evaluate, suite, summarise};
+
+use crate::args::parse_list;
+
+/// Run the feature-detection suite: built-in scenes x trajectories (up, up-down) x angular
+/// speeds x sensors (camera at 15 and 30 Hz, lidar at 100 Hz) x seeds, for a real hand (sensor
+/// 8-18 cm ahead of the wrist, tremor, +-20% speed, gyro drift, 0.4% spurious returns, 1%
+/// dropouts) and the paper's lab conditions; every detector is scored against the truth.
+///
+/// Prints the tables; writes `results.json` (every run), `summary.md` and
+/// `recall_vs_speed.svg` into `--out`.
+#[derive(Args)]
+pub struct EvalArgs {
+    /// Seeds per combination.
+    #[arg(long, default_value_t = 2)]
+    seeds: u64,
+    /// Angular speeds of the real-hand suite, deg/s.
+    #[arg(long, default_value = "7,20,45", value_name = "DEG_S,...")]
+    omegas_deg_s: String,
+    /// Output folder.
+    #[arg(long, default_value = "vcane-eval", value_name = "DIR")]
+    out: PathBuf,
+    /// Only these detectors (comma-separated names; see the table).
+    #[arg(long, value_name = "NAMES")]
+    detectors: Option<String>,
+}
+
+#[derive(Serialize)]
+struct Doc<'a> {
+    summary: Vec<(String, String, Summary)>,
+    runs: &'a [RunResult],
+}
+
+pub fn run(a: EvalArgs) -> Result<()> {
+    let omegas = parse_list(&a.omegas_deg_s).map_err(|e| anyhow::anyhow!("--omegas-deg-s: {e}"))?;
+    if omegas.is_empty() || a.seeds == 0 {
+        bail!("need at least one angular speed and one seed");
+    }
+    let mut dets = standard_detectors();
+    if let Some(list) = &a.detectors {
+        let want: Vec<&str> = list.split(',').map(str::trim).collect();
+        dets.retain(|d| want.contains(&d.name));
+        if dets.is_empty() {
+            bail!("--detectors {list}: none known (known: {})", names().join(", "));
+        }
+    }
+    let names: Vec<&str> = dets.iter().map(|d| d.name).collect();
+    let mut runs = suite(HandClass::Real, &omegas, &SensorClass::ALL, a.seeds);
+    runs.extend(suite(HandClass::Paper, &[7.0], &[SensorClass::Camera15], a.seeds * 3));
+    eprintln!("vcane eval: {} sweeps x {} detectors", runs.len(), dets.len());
+    let t = std::time::Instant::now();
+    let results = evaluate(&runs, &dets).map_err(anyhow::Error::msg)?;
+    eprintln!("  done in {:.1} s", t.elapsed().as_secs_f64());
+    let mut md = String::from("## Feature detection on the simulated suite\n\n");
+    md += &vcane_eval::report::standard(&results, &names);
+    md += "\n### By hazard class\n\n";
+    md += &vcane_eval::report::by_class(&results, &names);
+    println!("{md}");
+    std::fs::create_dir_all(&a.out).with_context(|| format!("cannot create {}", a.out.display()))?;
+    let mut summary = Vec::new();
+    for d in &names {
+        for h in [HandClass::Real, HandClass::Paper] {
+            let s = summarise(results.iter().filter(|r| r.detector == *d && r.run.hand == h));
+            summary.push((d.to_string(), h.name().to_string(), s));
+        }
+    }
+    vcane_io::write_json_atomic(&a.out.join("results.json"), &Doc { summary, runs: &results })?;
+    vcane_io::write_atomic(&a.out.join("summary.md"), md.as_bytes())?;
+    // Recall against angular speed, real hand.
+    let palette = [
+        (0, 0, 0),
+        (150, 150, 150),
+        (230, 130, 0),
+        (120, 60, 160),
+        (20, 150, 60),
+        (31, 90, 200),
+        (210, 30, 30),
+    ];
+    let series = names
+        .iter()
+        .enumerate()
+        .map(|(i, d)| {
+            let pts = omegas
+                .iter()
+                .map(|&w| {
+                    let s = summarise(results.iter().filter(|r| {
+                        r.detector == *d && r.run.hand == HandClass::Real && r.run.omega_deg_s == w
+                    }));
+                    (w, 100.0 * s.recall)
+                })
+                .collect();
+            Series::new(*d, pts, Style::Line, palette[i % palette.len()])
+        })
+        .collect();
+    let chart = Chart {
+        title: "Recall against angular speed (real hand)".into(),
+        x_label: "angular speed (deg/s)".into(),
+        y_label: "recall (%)".into(),
+        series,
+        y_range: Some((0.0, 100.0)),
+    };
+    render_svg(&chart, &a.out.join("recall_vs_speed.svg")).map_err(anyhow::Error::msg)?;
+    eprintln!("  wrote {}", a.out.display());
+    Ok(())
+}
+
+fn names() -> Vec<&'static str> {
+    standard_detectors().iter().map(|d| d.name).collect()
+}
