@@ -2,12 +2,14 @@
 //!
 //! - [`profile_csv`]: the range-profile CSV that every tool reads and writes.
 //! - [`features`]: the feature-event JSON Lines format.
+//! - [`scans`]: readers for recorded 2-D laser scans (CARMEN `FLASER` logs, bearing/range JSON).
 //! - [`atomic`]: write files so that a crash never leaves a half-written output.
 #![warn(missing_docs)]
 
 pub mod atomic;
 pub mod features;
 pub mod profile_csv;
+pub mod scans;
 
 pub use atomic::{write_atomic, write_json_atomic};
 pub use profile_csv::{CsvError, ProfileRow, ReadProfile, read_profile, write_profile};
