@@ -25,13 +25,22 @@ pub struct RangeOnly {
     ready: bool,
     omega: f64,
     omega_var: f64,
-    prior: Option<(Vector3<f64>, Matrix3<f64>, Vector3<f64>, f64)>, // (x-, P-, H, h)
+    prior: Option<Prior>,
     /// Sensor ahead of the pivot along the beam, metres.
     pub offset_forward_m: f64,
     /// RMS angle noise per sample from hand tremor, radians.
     pub tremor_rad: f64,
     /// Relative change of the angular step per sample (speed variation).
     pub rate_noise: f64,
+}
+
+/// The prior of the last prediction.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Prior {
+    x: Vector3<f64>,
+    p: Matrix3<f64>,
+    grad: Vector3<f64>,
+    h: f64,
 }
 
 /// `[rho, psi, omega]` for the second of two pivot-frame ranges one step `omega` apart:
@@ -119,12 +128,12 @@ impl PlaneModel for RangeOnly {
         pp[(2, 2)] += q * q;
         let (h, hv) = self.observe(&xp)?;
         let var = (hv.transpose() * pp * hv)[0] + hv[1] * hv[1] * self.tremor_rad * self.tremor_rad;
-        self.prior = Some((xp, pp, hv, h));
+        self.prior = Some(Prior { x: xp, p: pp, grad: hv, h });
         Some(Prediction { range_m: h, variance_m2: var })
     }
 
     fn correct(&mut self, z_m: f64, r_m2: f64) -> f64 {
-        let Some((xp, pp, hv, h)) = self.prior.take() else { return z_m };
+        let Some(Prior { x: xp, p: pp, grad: hv, h }) = self.prior.take() else { return z_m };
         let r = r_m2 + hv[1] * hv[1] * self.tremor_rad * self.tremor_rad;
         let ph = pp * hv;
         let s = hv.dot(&ph) + r;
@@ -138,7 +147,7 @@ impl PlaneModel for RangeOnly {
     }
 
     fn coast(&mut self) {
-        if let Some((xp, pp, _, _)) = self.prior.take() {
+        if let Some(Prior { x: xp, p: pp, .. }) = self.prior.take() {
             self.x = xp;
             self.p = pp;
         }
