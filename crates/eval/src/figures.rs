@@ -145,37 +145,6 @@ pub fn write_figure1(fig: &Figure1, dir: &Path) -> Result<(), String> {
         .map_err(|e| format!("cannot write {}: {e}", dir.join("figure1.csv").display()))
 }
 
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn figure1_has_the_papers_shape() {
-        let f = figure1().unwrap();
-        // 0.6 deg a sample.
-        let step = f.pitch_deg[1] - f.pitch_deg[0];
-        assert!((step - 0.6).abs() < 1e-9, "{step}");
-        let n = f.pitch_deg.len();
-        // Floor: all three agree at the start (1 m / sin(pitch)).
-        let r0 = 1.0 / (-f.pitch_deg[0]).to_radians().sin();
-        for k in 0..3 {
-            assert!((f.ranges_m[k][0] - r0).abs() < 1e-9);
-        }
-        // The drop-off is a discontinuity (jump farther); the step a cusp (continuous).
-        // (Below -20 deg pitch, where the floor's own range growth is small.)
-        let max_jump = |v: &Vec<f64>| {
-            (1..n)
-                .filter(|&i| f.pitch_deg[i] < -20.0 && v[i].is_finite() && v[i - 1].is_finite())
-                .map(|i| v[i] - v[i - 1])
-                .fold(0.0, f64::max)
-        };
-        assert!(max_jump(&f.ranges_m[2]) > 0.3, "drop-off jump {}", max_jump(&f.ranges_m[2]));
-        assert!(max_jump(&f.ranges_m[1]) < 0.15, "step is continuous");
-        // The wall's range stays bounded (about 2 m / cos(pitch)).
-        assert!(f.ranges_m[0][n - 1] < 2.1);
-    }
-}
-
 /// Chart in the style of the paper's Figures 5-7: raw measurements (black dots), filtered range
 /// (blue circles), detected features (red diamonds), and, when given, the true transitions.
 pub fn detection_chart(
@@ -207,5 +176,36 @@ pub fn detection_chart(
         y_label: "range (m)".into(),
         series,
         y_range: None,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn figure1_has_the_papers_shape() {
+        let f = figure1().unwrap();
+        // 0.6 deg a sample.
+        let step = f.pitch_deg[1] - f.pitch_deg[0];
+        assert!((step - 0.6).abs() < 1e-9, "{step}");
+        let n = f.pitch_deg.len();
+        // Floor: all three agree at the start (1 m / sin(pitch)).
+        let r0 = 1.0 / (-f.pitch_deg[0]).to_radians().sin();
+        for k in 0..3 {
+            assert!((f.ranges_m[k][0] - r0).abs() < 1e-9);
+        }
+        // The drop-off is a discontinuity (jump farther); the step a cusp (continuous).
+        // (Below -20 deg pitch, where the floor's own range growth is small.)
+        let max_jump = |v: &Vec<f64>| {
+            (1..n)
+                .filter(|&i| f.pitch_deg[i] < -20.0 && v[i].is_finite() && v[i - 1].is_finite())
+                .map(|i| v[i] - v[i - 1])
+                .fold(0.0, f64::max)
+        };
+        assert!(max_jump(&f.ranges_m[2]) > 0.3, "drop-off jump {}", max_jump(&f.ranges_m[2]));
+        assert!(max_jump(&f.ranges_m[1]) < 0.15, "step is continuous");
+        // The wall's range stays bounded (about 2 m / cos(pitch)).
+        assert!(f.ranges_m[0][n - 1] < 2.1);
     }
 }
