@@ -1,5 +1,6 @@
 //! A range-only model that tolerates a real hand: the angle and the angular rate are hidden
-//! states, and hand tremor is an angle noise seen through the local slope of the profile.
+//! states, hand tremor is an angle noise seen through the local slope of the profile, and a
+//! small bank of filters covers the angle while it is still ambiguous.
 //!
 //! About the pivot, a plane at distance `rho` gives `D = rho / cos(psi)`, with `psi` the angle
 //! between the beam and the plane's normal (this is the identity behind Eq 8 and 9). The state is
@@ -8,30 +9,27 @@
 //! angle by a white noise of `tremor_rad`, which adds `(dD/dpsi * tremor)^2` to the observation
 //! variance: large on a floor seen at a shallow angle, small on a wall seen head-on. The paper's
 //! Eq (9) model is the special case of a constant `omega` and no tremor.
+//!
+//! Two readings and the step fix `rho` and `psi` only roughly when the range hardly changes (a
+//! wall seen head-on at a slow pivot): `psi`'s sign may not even be known. So a new track starts
+//! a bank of [`BANK`] EKFs (iterated, for the strong curvature in `psi`) spread over the
+//! plausible angles, weighted by how well each predicts; the prediction handed to the gate is the
+//! bank's mixture (mean and variance), so an ambiguous young track does not raise false alarms.
 
 use nalgebra::{Matrix3, Vector3};
 
 use super::{PlaneModel, Prediction};
 
-/// EKF on `[rho, psi, omega]`.
-///
-/// The angular step is a property of the hand, not of the surface: it is carried from one track
-/// to the next (its magnitude and variance), so a new track starts from two samples.
+/// Number of hypotheses in the bank.
+pub const BANK: usize = 7;
+
+/// One hypothesis of the bank.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct RangeOnly {
+struct Hyp {
     x: Vector3<f64>,
     p: Matrix3<f64>,
-    first: Option<(f64, f64)>, // (pivot-frame range, variance)
-    ready: bool,
-    omega: f64,
-    omega_var: f64,
+    w: f64,
     prior: Option<Prior>,
-    /// Sensor ahead of the pivot along the beam, metres.
-    pub offset_forward_m: f64,
-    /// RMS angle noise per sample from hand tremor, radians.
-    pub tremor_rad: f64,
-    /// Relative change of the angular step per sample (speed variation).
-    pub rate_noise: f64,
 }
 
 /// The prior of the last prediction.
@@ -41,6 +39,33 @@ struct Prior {
     p: Matrix3<f64>,
     grad: Vector3<f64>,
     h: f64,
+    s: f64,
+}
+
+const DEAD: Hyp = Hyp {
+    x: Vector3::new(0.0, 0.0, 0.0),
+    p: Matrix3::new(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0),
+    w: 0.0,
+    prior: None,
+};
+
+/// A bank of EKFs on `[rho, psi, omega]`.
+///
+/// The angular step is a property of the hand, not of the surface: it is carried from one track
+/// to the next (its magnitude and variance), so a new track starts from two samples.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RangeOnly {
+    bank: [Hyp; BANK],
+    first: Option<(f64, f64)>, // (pivot-frame range, variance)
+    ready: bool,
+    omega: f64,
+    omega_var: f64,
+    /// Sensor ahead of the pivot along the beam, metres.
+    pub offset_forward_m: f64,
+    /// RMS angle noise per sample from hand tremor, radians.
+    pub tremor_rad: f64,
+    /// Relative change of the angular step per sample (speed variation).
+    pub rate_noise: f64,
 }
 
 /// `[rho, psi, omega]` for the second of two pivot-frame ranges one step `omega` apart:
@@ -57,28 +82,31 @@ impl RangeOnly {
     /// (taken with a 100 % uncertainty, then learned).
     pub fn new(offset_forward_m: f64, tremor_rad: f64, rate_noise: f64, omega0: f64) -> Self {
         RangeOnly {
-            x: Vector3::zeros(),
-            p: Matrix3::zeros(),
+            bank: [DEAD; BANK],
             first: None,
             ready: false,
             omega: omega0,
             omega_var: omega0 * omega0,
-            prior: None,
             offset_forward_m,
             tremor_rad,
             rate_noise,
         }
     }
 
+    /// Predicted range and its gradient for a state.
     fn observe(&self, x: &Vector3<f64>) -> Option<(f64, Vector3<f64>)> {
         let (rho, psi) = (x[0], x[1]);
         let c = libm::cos(psi);
-        if c < 0.03 {
+        if c < 0.03 || !(rho > 0.0) {
             return None; // grazing: the plane is nearly edge-on
         }
         let h = rho / c - self.offset_forward_m;
         let slope = rho * libm::sin(psi) / (c * c);
         (h > 0.0).then_some((h, Vector3::new(1.0 / c, slope, 0.0)))
+    }
+
+    fn tremor_var(&self, grad: &Vector3<f64>) -> f64 {
+        grad[1] * grad[1] * self.tremor_rad * self.tremor_rad
     }
 }
 
@@ -86,7 +114,7 @@ impl PlaneModel for RangeOnly {
     fn reset(&mut self) {
         self.first = None;
         self.ready = false;
-        self.prior = None;
+        self.bank = [DEAD; BANK];
     }
 
     fn ready(&self) -> bool {
@@ -99,57 +127,135 @@ impl PlaneModel for RangeOnly {
             self.first = Some((d2, r_m2));
             return;
         };
-        let Some(x) = solve2(d1, d2, self.omega) else {
+        let Some(x0) = solve2(d1, d2, self.omega) else {
             self.first = Some((d2, r_m2));
             return;
         };
-        // Covariance from the readings' noise and the step's uncertainty (numerical Jacobian),
-        // plus the tremor's angle noise on psi.
-        let (s1, s2, sw) = (libm::sqrt(r1).max(1e-7), libm::sqrt(r_m2).max(1e-7), libm::sqrt(self.omega_var));
-        let mut p = Matrix3::zeros();
+        // How well the two readings fix psi (numerical Jacobian), plus tremor.
+        let (s1, s2) = (libm::sqrt(r1).max(1e-7), libm::sqrt(r_m2).max(1e-7));
+        let sw = libm::sqrt(self.omega_var);
+        let mut var_psi = 2.0 * self.tremor_rad * self.tremor_rad;
         for (a, b, w) in [(d1 + s1, d2, self.omega), (d1, d2 + s2, self.omega), (d1, d2, self.omega + sw)] {
             if let Some(xk) = solve2(a, b, w) {
-                let dx = xk - x;
-                p += dx * dx.transpose();
+                var_psi += (xk[1] - x0[1]) * (xk[1] - x0[1]);
             }
         }
-        p[(1, 1)] += 2.0 * self.tremor_rad * self.tremor_rad;
-        self.x = x;
-        self.p = p;
+        let sd = libm::sqrt(var_psi).min(1.2);
+        // Spread the bank over +-2.4 sigma of psi (within +-80 deg), each with a share of it.
+        let spacing = 0.8 * sd;
+        let limit = 80f64.to_radians();
+        for (k, hyp) in self.bank.iter_mut().enumerate() {
+            let off = (k as f64 - (BANK as f64 - 1.0) / 2.0) * spacing;
+            let psi = (x0[1] + off).clamp(-limit, limit);
+            let (sp, cp) = (libm::sin(psi), libm::cos(psi));
+            // rho = d2 cos(psi): Jacobian from (d2, psi, omega).
+            let j = Matrix3::new(cp, -d2 * sp, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0);
+            let sig = Matrix3::from_diagonal(&Vector3::new(r_m2, spacing * spacing, self.omega_var));
+            *hyp = Hyp {
+                x: Vector3::new(d2 * cp, psi, x0[2]),
+                p: j * sig * j.transpose(),
+                w: libm::exp(-0.5 * (off / sd) * (off / sd)),
+                prior: None,
+            };
+        }
+        let total: f64 = self.bank.iter().map(|h| h.w).sum();
+        for h in &mut self.bank {
+            h.w /= total;
+        }
         self.ready = true;
         self.first = None;
     }
 
     fn predict(&mut self, _pitch_rad: Option<f64>) -> Option<Prediction> {
         let f = Matrix3::new(1.0, 0.0, 0.0, 0.0, 1.0, 1.0, 0.0, 0.0, 1.0);
-        let xp = f * self.x;
-        let mut pp = f * self.p * f.transpose();
-        let q = self.rate_noise * xp[2];
-        pp[(2, 2)] += q * q;
-        let (h, hv) = self.observe(&xp)?;
-        let var = (hv.transpose() * pp * hv)[0] + hv[1] * hv[1] * self.tremor_rad * self.tremor_rad;
-        self.prior = Some(Prior { x: xp, p: pp, grad: hv, h });
-        Some(Prediction { range_m: h, variance_m2: var })
+        let (mut mean, mut second, mut wsum) = (0.0, 0.0, 0.0);
+        for k in 0..BANK {
+            let hyp = self.bank[k];
+            if hyp.w <= 0.0 {
+                continue;
+            }
+            let xp = f * hyp.x;
+            let mut pp = f * hyp.p * f.transpose();
+            let q = self.rate_noise * xp[2];
+            pp[(2, 2)] += q * q;
+            match self.observe(&xp) {
+                Some((h, g)) => {
+                    let s = (g.transpose() * pp * g)[0] + self.tremor_var(&g);
+                    self.bank[k].prior = Some(Prior { x: xp, p: pp, grad: g, h, s });
+                    mean += hyp.w * h;
+                    second += hyp.w * (s + h * h);
+                    wsum += hyp.w;
+                }
+                None => self.bank[k] = DEAD,
+            }
+        }
+        if wsum <= 0.0 {
+            return None;
+        }
+        let m = mean / wsum;
+        Some(Prediction { range_m: m, variance_m2: (second / wsum - m * m).max(0.0) })
     }
 
     fn correct(&mut self, z_m: f64, r_m2: f64) -> f64 {
-        let Some(Prior { x: xp, p: pp, grad: hv, h }) = self.prior.take() else { return z_m };
-        let r = r_m2 + hv[1] * hv[1] * self.tremor_rad * self.tremor_rad;
-        let ph = pp * hv;
-        let s = hv.dot(&ph) + r;
-        let k = ph / s;
-        self.x = xp + k * (z_m - h);
-        let p = pp - k * ph.transpose();
-        self.p = 0.5 * (p + p.transpose());
-        self.omega = self.x[2].abs();
-        self.omega_var = self.p[(2, 2)] + (self.rate_noise * self.omega) * (self.rate_noise * self.omega);
-        self.observe(&self.x).map_or(z_m, |o| o.0)
+        let mut total = 0.0;
+        for k in 0..BANK {
+            let Some(Prior { x: xp, p: pp, grad, h, s }) = self.bank[k].prior.take() else { continue };
+            // Likelihood of the reading under this hypothesis.
+            let nu = z_m - h;
+            let lik = libm::exp(-0.5 * nu * nu / (s + r_m2)) / libm::sqrt(s + r_m2);
+            // Iterated EKF: re-linearise at the updated state.
+            let (mut x, mut g, mut hx) = (xp, grad, h);
+            let mut gain = Vector3::zeros();
+            let mut ph = pp * g;
+            for _ in 0..3 {
+                let r = r_m2 + self.tremor_var(&g);
+                ph = pp * g;
+                gain = ph / (g.dot(&ph) + r);
+                let next = xp + gain * (z_m - hx - g.dot(&(xp - x)));
+                match self.observe(&next) {
+                    Some((h2, g2)) => {
+                        x = next;
+                        hx = h2;
+                        g = g2;
+                    }
+                    None => break,
+                }
+            }
+            let p = pp - gain * ph.transpose();
+            let hyp = &mut self.bank[k];
+            hyp.x = x;
+            hyp.p = 0.5 * (p + p.transpose());
+            hyp.w *= lik;
+            total += hyp.w;
+        }
+        if !(total > 0.0) {
+            // Every hypothesis found the reading impossible: keep the bank as it was.
+            return z_m;
+        }
+        let (mut est, mut omega, mut omega_var) = (0.0, 0.0, 0.0);
+        for k in 0..BANK {
+            let w = self.bank[k].w / total;
+            if w < 1e-6 {
+                self.bank[k] = DEAD;
+                continue;
+            }
+            self.bank[k].w = w;
+            let hyp = self.bank[k];
+            est += w * self.observe(&hyp.x).map_or(z_m, |o| o.0);
+            omega += w * hyp.x[2].abs();
+            omega_var += w * hyp.p[(2, 2)];
+        }
+        self.omega = omega;
+        self.omega_var = omega_var + (self.rate_noise * omega) * (self.rate_noise * omega);
+        est
     }
 
     fn coast(&mut self) {
-        if let Some(Prior { x: xp, p: pp, .. }) = self.prior.take() {
-            self.x = xp;
-            self.p = pp;
+        for hyp in &mut self.bank {
+            if let Some(pr) = hyp.prior.take() {
+                hyp.x = pr.x;
+                hyp.p = pr.p;
+            }
         }
     }
 }
@@ -166,21 +272,33 @@ mod tests {
         assert!((x[1] - (psi0 + w)).abs() < 1e-9);
     }
 
-    #[test]
-    fn predicts_a_steady_pivot_exactly() {
-        let (rho, psi0, w) = (1.0f64, 0.7f64, 0.015f64);
-        // A first guess of the step 50 % off: the filter learns it.
-        let mut m = RangeOnly::new(0.0, 0.0, 0.0, 1.5 * w);
+    /// A steady pivot over a plane, with and without a wrong first guess of the step and with
+    /// the angle ambiguous (a wall seen nearly head-on).
+    fn converges(psi0: f64, guess: f64) {
+        let (rho, w) = (2.0f64, 0.006f64);
+        let mut m = RangeOnly::new(0.0, 0.0, 0.01, guess * w);
+        let r = 1e-6; // 1 mm
+        let d = |i: usize| rho / (psi0 + w * i as f64).cos();
         for i in 0..2 {
-            m.init(None, rho / (psi0 + w * i as f64).cos(), 1e-8);
+            m.init(None, d(i), r);
         }
-        for i in 2..40 {
-            let truth = rho / (psi0 + w * i as f64).cos();
+        for i in 2..80 {
             let p = m.predict(None).unwrap();
-            if i > 25 {
-                assert!((p.range_m - truth).abs() < 2e-3 * truth, "{i}: {} vs {truth}", p.range_m);
+            if i > 40 {
+                assert!((p.range_m - d(i)).abs() < 1e-3 * d(i), "{i}: {} vs {}", p.range_m, d(i));
             }
-            m.correct(truth, 1e-8);
+            // The mixture never claims more confidence than the error it makes.
+            let nis = (p.range_m - d(i)).powi(2) / (p.variance_m2 + r);
+            assert!(nis < 16.0, "{i}: nis {nis}");
+            m.correct(d(i), r);
         }
+    }
+
+    #[test]
+    fn converges_on_a_floor_and_on_a_wall_seen_head_on() {
+        converges(1.0, 1.0);
+        converges(1.0, 1.5);
+        converges(-0.2, 1.0);
+        converges(-0.05, 1.3);
     }
 }
