@@ -162,6 +162,35 @@ impl MotionConfig {
     }
 }
 
+/// Share of a leg over which the speed ramps to zero at a turnaround.
+const EASE: f64 = 0.15;
+
+/// Integral over a leg (progress 0..=1) of its speed profile: speed 1 in the middle, ramping
+/// linearly to 0 over the first and/or last `EASE` of the leg.
+fn eased_integral(u: f64, ease_in: bool, ease_out: bool) -> f64 {
+    let mut v = u;
+    if ease_in && u < EASE {
+        v = u * u / (2.0 * EASE);
+    } else if ease_in {
+        v -= EASE / 2.0;
+    }
+    if ease_out && u > 1.0 - EASE {
+        let r = 1.0 - u;
+        v -= (EASE - r) * (EASE - r) / (2.0 * EASE);
+    }
+    v
+}
+
+/// How far a leg of unit progress gets with the eased speed profile.
+fn eased_len(ease_in: bool, ease_out: bool) -> f64 {
+    eased_integral(1.0, ease_in, ease_out)
+}
+
+/// Position along a leg, 0..=1, for progress `u` in 0..=1 (see [`eased_integral`]).
+fn eased(u: f64, ease_in: bool, ease_out: bool) -> f64 {
+    eased_integral(u.clamp(0.0, 1.0), ease_in, ease_out) / eased_len(ease_in, ease_out)
+}
+
 /// The pose of the sensor at one instant.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Pose {
@@ -215,8 +244,16 @@ impl Motion {
         self.duration_s
     }
 
+    /// Progress (angle at the nominal speed) needed for the whole trajectory: the span of each
+    /// leg, longer for legs eased into or out of a turnaround.
     fn path_length_rad(&self) -> f64 {
-        (self.cfg.pitch_end_rad - self.cfg.pitch_start_rad) * self.cfg.trajectory.legs() as f64
+        let span = self.cfg.pitch_end_rad - self.cfg.pitch_start_rad;
+        (0..self.cfg.trajectory.legs())
+            .map(|leg| {
+                let (a, b) = self.eases(leg);
+                span / eased_len(a, b)
+            })
+            .sum()
     }
 
     /// Angle travelled since t = 0 without tremor: the integral of
@@ -232,14 +269,25 @@ impl Motion {
     pub fn nominal_pitch_rad(&self, t_s: f64) -> f64 {
         let c = &self.cfg;
         let span = c.pitch_end_rad - c.pitch_start_rad;
-        let s = self.progress_rad(t_s.clamp(0.0, self.duration_s)).clamp(0.0, self.path_length_rad());
-        let leg = (s / span).floor();
-        let within = s - leg * span;
-        let legs = c.trajectory.legs() as f64;
-        if leg >= legs {
-            return if c.trajectory.legs() % 2 == 1 { c.pitch_end_rad } else { c.pitch_start_rad };
+        let mut s = self.progress_rad(t_s.clamp(0.0, self.duration_s)).clamp(0.0, self.path_length_rad());
+        let legs = c.trajectory.legs();
+        for leg in 0..legs {
+            let (ease_in, ease_out) = self.eases(leg);
+            let len = span / eased_len(ease_in, ease_out);
+            if s <= len || leg + 1 == legs {
+                // A hand slows into a reversal and speeds up out of it: the ends of legs that
+                // meet a turnaround are eased (the speed in the middle stays omega).
+                let along = span * eased(s / len, ease_in, ease_out);
+                return if leg % 2 == 0 { c.pitch_start_rad + along } else { c.pitch_end_rad - along };
+            }
+            s -= len;
         }
-        if (leg as u64).is_multiple_of(2) { c.pitch_start_rad + within } else { c.pitch_end_rad - within }
+        c.pitch_start_rad
+    }
+
+    /// Whether leg `leg` starts and ends at a turnaround.
+    fn eases(&self, leg: u32) -> (bool, bool) {
+        (leg > 0, leg + 1 < self.cfg.trajectory.legs())
     }
 
     /// The sensor's pose at time `t_s`.
@@ -294,6 +342,29 @@ mod tests {
             .collect();
         let max = rates.iter().cloned().fold(0.0, f64::max);
         assert!(max > 0.2 * 1.15 && max < 0.2 * 1.21, "{max}");
+    }
+
+    #[test]
+    fn turnarounds_are_smooth() {
+        assert_eq!(eased(0.0, true, true), 0.0);
+        assert!((eased(1.0, true, true) - 1.0).abs() < 1e-12);
+        assert_eq!(eased(0.3, false, false), 0.3);
+        // Speed near the turnaround tends to zero, and the curve is monotone.
+        let d = |u: f64| (eased(u + 1e-6, true, true) - eased(u, true, true)) / 1e-6;
+        assert!(d(0.999) < 0.02 && d(0.001) < 0.02 && d(0.5) > 1.0);
+        // In a full up-down motion the middle of each leg still runs at omega.
+        let mut cfg = MotionConfig::ideal(1.0, -1.0, -0.2, 0.2);
+        cfg.trajectory = Trajectory::UpDown;
+        let m = Motion::new(cfg).unwrap();
+        let rate = (m.pose(1.0 + 1e-4).pitch_rad - m.pose(1.0).pitch_rad) / 1e-4;
+        assert!((rate - 0.2).abs() < 1e-6, "{rate}");
+        assert!((m.pose(m.duration_s()).pitch_rad + 1.0).abs() < 1e-6);
+        let mut last = 0.0;
+        for i in 0..=1000 {
+            let v = eased(i as f64 / 1000.0, true, true);
+            assert!(v >= last);
+            last = v;
+        }
     }
 
     #[test]
