@@ -56,7 +56,10 @@ pub trait PlaneModel {
     fn coast(&mut self);
 }
 
-/// Either model, chosen at run time.
+/// Any model, chosen at run time.
+// The range-only bank is the largest (about 1.5 KB): boxing it would need an allocator, which
+// the core does without; that much stack is fine even on a microcontroller.
+#[allow(clippy::large_enum_variant)]
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum AnyModel {
     /// The paper's model.
