@@ -247,6 +247,39 @@ impl Sensor {
     }
 }
 
+/// A calibrated range model: Eq (1) for a (possibly refined) sensor, with the spot position
+/// measured from a principal point that may sit `offset_px` off the nominal one.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RangeModel {
+    /// The sensor whose baseline, vergence and focal length Eq (1) uses.
+    pub sensor: Sensor,
+    /// Where `d = 0` falls in measured spot coordinates, pixels.
+    pub offset_px: f64,
+}
+
+impl RangeModel {
+    /// The uncalibrated model of a design.
+    pub fn nominal(sensor: Sensor) -> Self {
+        RangeModel { sensor, offset_px: 0.0 }
+    }
+
+    /// Range for a spot `spot_px` pixels from the nominal principal point, Eq (1); `None` when
+    /// that position cannot come from a surface in front of the sensor.
+    pub fn range_m(&self, spot_px: f64) -> Option<f64> {
+        let d = (spot_px - self.offset_px) * self.sensor.pixel_pitch_m;
+        if !d.is_finite() || d <= self.sensor.offset_at_infinity_m() {
+            return None;
+        }
+        let r = range_eq1(d, self.sensor.baseline_m, self.sensor.vergence_rad, self.sensor.focal_m);
+        (r.is_finite() && r > 0.0).then_some(r)
+    }
+
+    /// Spot position for a range (inverse of [`RangeModel::range_m`]), pixels.
+    pub fn spot_px(&self, range_m: f64) -> f64 {
+        self.sensor.offset_px(range_m) + self.offset_px
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

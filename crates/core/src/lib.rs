@@ -4,6 +4,9 @@
 //! on a microcontroller-class processor. Modules, in data-flow order:
 //!
 //! - [`geometry`]: the triangulation sensor of the paper's section 2.1 (Eq 1-4, 6, 12).
+//! - [`image`]: zero-copy views of 8-bit frames; [`spot`]: the laser return in a frame
+//!   (section 2.2: band, matched filters, sub-pixel, epipolar self-calibration);
+//!   [`exposure`]: light compensation (section 2.2.2).
 //! - [`sample`]: the one range-sample type every source produces and every consumer reads.
 //! - [`plane`]: the planar-patch range identities of section 3 (Eq 8, 9) shared by the
 //!   simulator's tests and the trackers.
@@ -12,10 +15,13 @@
 #![forbid(unsafe_code)]
 #![warn(missing_docs)]
 
+pub mod exposure;
 pub mod geometry;
+pub mod image;
 pub mod plane;
 pub mod sample;
+pub mod spot;
 pub mod track;
 
-pub use geometry::{GeometryError, Sensor};
+pub use geometry::{GeometryError, RangeModel, Sensor};
 pub use sample::RangeSample;
