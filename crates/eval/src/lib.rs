@@ -1,11 +1,13 @@
 //! vcane-eval: figures, plots and (later) evaluation suites scored against the simulator's truth.
 //!
+//! - [`accuracy`]: the ranging accuracy report (the paper's Figure 3).
 //! - [`plot`]: the one charting helper (SVG).
 //! - [`figures`]: the paper's figures and the standard plots of profiles and designs.
 //! - [`suite`]: the generated evaluation suite; [`score`]: matching detections to the truth;
 //!   [`detectors`]: the detectors compared (the paper's filter, its extensions, baselines).
 #![warn(missing_docs)]
 
+pub mod accuracy;
 pub mod detectors;
 pub mod figures;
 pub mod plot;

@@ -6,8 +6,11 @@
 //! - [`raycast`]: where the beam meets the scene.
 //! - [`noise`]: what a real sensor makes of the true range and pitch.
 //! - [`profile`]: sampled range profiles with their ground truth.
+//! - [`camera`]: 8-bit camera frames of the laser return (renderer, misaligned devices,
+//!   distractors).
 #![warn(missing_docs)]
 
+pub mod camera;
 pub mod library;
 pub mod motion;
 pub mod noise;

@@ -69,6 +69,9 @@ pub struct SpotConfig {
     /// Spread of the spot's position between frames used by the temporal prior, pixels
     /// (0 disables the prior).
     pub track_sigma_px: f64,
+    /// Smallest combined score for a return: below it the best candidate looks nothing like the
+    /// spot (a lamp's glow), and the frame is reported as "no return".
+    pub min_score: f64,
 }
 
 impl Default for SpotConfig {
@@ -81,6 +84,7 @@ impl Default for SpotConfig {
             row_sigma_px: 1.5,
             expected_fwhm_px: 3.0,
             track_sigma_px: 40.0,
+            min_score: 0.05,
         }
     }
 }
@@ -131,15 +135,21 @@ pub struct FrameResult {
 pub struct SpotDetector {
     cfg: SpotConfig,
     prof: [u8; MAX_WIDTH],
-    row: [i8; MAX_WIDTH],
+    row: [i16; MAX_WIDTH],
     s1: [u32; MAX_WIDTH + 1],
     s2: [u32; MAX_WIDTH + 1],
-    last_x: Option<f64>,
+    /// Recent spot columns (a ring), for the temporal prior.
+    recent: [f64; RECENT],
+    recent_n: usize,
+    /// Columns where a return can land (from the range model's plausible ranges).
+    columns: (f64, f64),
 }
+
+const RECENT: usize = 5;
 
 impl core::fmt::Debug for SpotDetector {
     fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
-        f.debug_struct("SpotDetector").field("cfg", &self.cfg).field("last_x", &self.last_x).finish()
+        f.debug_struct("SpotDetector").field("cfg", &self.cfg).field("columns", &self.columns).finish()
     }
 }
 
@@ -152,8 +162,28 @@ impl SpotDetector {
             row: [0; MAX_WIDTH],
             s1: [0; MAX_WIDTH + 1],
             s2: [0; MAX_WIDTH + 1],
-            last_x: None,
+            recent: [0.0; RECENT],
+            recent_n: 0,
+            columns: (f64::NEG_INFINITY, f64::INFINITY),
         }
+    }
+
+    /// Only look for the return between these columns: where the range model puts the
+    /// plausible ranges (e.g. 0.25 m to 10 m). A distractor outside cannot win.
+    pub fn set_search_columns(&mut self, lo: f64, hi: f64) {
+        self.columns = (lo.min(hi), lo.max(hi));
+    }
+
+    /// The temporal prior's centre: the median of the recent spot columns.
+    fn track_centre(&self) -> Option<f64> {
+        let n = self.recent_n.min(RECENT);
+        if n == 0 {
+            return None;
+        }
+        let mut v = [0.0; RECENT];
+        v[..n].copy_from_slice(&self.recent[..n]);
+        v[..n].sort_by(f64::total_cmp);
+        Some(v[n / 2])
     }
 
     /// The settings.
@@ -163,14 +193,14 @@ impl SpotDetector {
 
     /// Forget the previous frames (after a gap, or a new sequence).
     pub fn reset(&mut self) {
-        self.last_x = None;
+        self.recent_n = 0;
     }
 
     /// Pass 1: column maxima of the band and the exposure counts.
-    fn band(&mut self, img: &GrayView, line: &EpipolarLine) -> BandStats {
+    fn band(&mut self, img: &GrayView, line: &EpipolarLine, band_rows: usize) -> BandStats {
         let w = img.width().min(MAX_WIDTH);
         let h = img.height() as i64;
-        let br = self.cfg.band_rows as i64;
+        let br = band_rows as i64;
         let mut st = BandStats::default();
         self.prof[..w].fill(0);
         self.row[..w].fill(0);
@@ -195,7 +225,7 @@ impl SpotDetector {
                     st.n2 += (248..=251).contains(&v) as u32;
                     if v > p[i] {
                         p[i] = v;
-                        rr[i] = k as i8;
+                        rr[i] = k as i16;
                     }
                 }
                 st.pixels += r.len() as u32;
@@ -208,13 +238,35 @@ impl SpotDetector {
 
     /// Detect the laser return in `img` near `line`.
     pub fn detect(&mut self, img: &GrayView, line: &EpipolarLine) -> FrameResult {
-        let stats = self.band(img, line);
-        let detection = self.find(img, line);
-        self.last_x = detection.map(|d| d.x_px).or(self.last_x);
+        let mut stats = self.band(img, line, self.cfg.band_rows);
+        let detection = self.find(img, line, self.cfg.row_sigma_px);
+        if let Some(d) = detection {
+            self.recent[self.recent_n % RECENT] = d.x_px;
+            self.recent_n += 1;
+            // Expose for the spot itself: count N1 and N2 around it, so that a lamp elsewhere on
+            // the band does not dim the spot (the whole band when there is no spot).
+            stats = spot_stats(img, line, d.x_px, self.cfg.band_rows);
+        }
         FrameResult { detection, stats }
     }
 
-    fn find(&mut self, img: &GrayView, line: &EpipolarLine) -> Option<Detection> {
+    /// Image-wide search, for self-calibration: the best spot anywhere in the frame, with no
+    /// line to favour (the row prior and the temporal prior are off).
+    pub fn detect_anywhere(&mut self, img: &GrayView) -> Option<Detection> {
+        let h = img.height();
+        let line = EpipolarLine::horizontal(img.width(), (h as f64 - 1.0) / 2.0);
+        let half = h.div_ceil(2);
+        let (saved_n, saved_cols) = (self.recent_n, self.columns);
+        self.recent_n = 0;
+        self.columns = (f64::NEG_INFINITY, f64::INFINITY);
+        self.band(img, &line, half);
+        let d = self.find(img, &line, f64::INFINITY);
+        self.recent_n = saved_n;
+        self.columns = saved_cols;
+        d
+    }
+
+    fn find(&mut self, img: &GrayView, line: &EpipolarLine, row_sigma: f64) -> Option<Detection> {
         let w = img.width().min(MAX_WIDTH);
         let cfg = self.cfg;
         // Running sums of l and l^2.
@@ -248,7 +300,10 @@ impl SpotDetector {
         }
         let mut best: Option<Detection> = None;
         let big_t = cfg.scales.iter().map(|s| s.1).max().unwrap_or(11);
-        for x in big_t..w.saturating_sub(big_t) {
+        let first = big_t.max(libm::ceil(self.columns.0.max(0.0)) as usize);
+        let last =
+            w.saturating_sub(big_t).min(libm::floor(self.columns.1.min(w as f64)).max(0.0) as usize + 1);
+        for x in first..last {
             let v = self.prof[x] as usize;
             if v < thr || v < self.prof[x - 1] as usize || v < self.prof[x + 1] as usize {
                 continue; // not a candidate, or not a local maximum
@@ -267,7 +322,9 @@ impl SpotDetector {
                     scale = i;
                 }
             }
-            let Some(det) = self.evaluate(img, line, x, f_best, scale, median as f64) else { continue };
+            let Some(det) = self.evaluate(img, line, x, f_best, scale, median as f64, row_sigma) else {
+                continue;
+            };
             if best.is_none_or(|b| det.score > b.score) {
                 best = Some(det);
             }
@@ -284,6 +341,7 @@ impl SpotDetector {
         filter: f64,
         scale: usize,
         background: f64,
+        row_sigma: f64,
     ) -> Option<Detection> {
         let cfg = &self.cfg;
         let w = img.width().min(MAX_WIDTH);
@@ -319,20 +377,23 @@ impl SpotDetector {
         let y_line = line.y_at(x as f64);
         let dy = libm::round(y_line) + k - y_line;
         // The weights: each in 0..=1.
-        let w_row = libm::exp(-0.5 * (dy / cfg.row_sigma_px) * (dy / cfg.row_sigma_px));
+        let w_row = libm::exp(-0.5 * (dy / row_sigma) * (dy / row_sigma));
         let wr = fwhm / cfg.expected_fwhm_px;
         let w_width = if wr > 1.0 { libm::exp(-0.5 * ((wr - 1.0) / 0.8) * ((wr - 1.0) / 0.8)) } else { 1.0 };
         let w_scale = [1.0, 0.85, 0.6][scale.min(2)];
         let w_sat = if peak >= 252.0 { 0.6 } else { 1.0 };
         let w_contrast = 1.0 - libm::exp(-contrast / 25.0);
-        let w_track = match self.last_x {
+        let w_track = match self.track_centre() {
             Some(lx) if cfg.track_sigma_px > 0.0 => {
                 let e = (x as f64 - lx) / cfg.track_sigma_px;
-                0.7 + 0.3 * libm::exp(-0.5 * e * e)
+                0.5 + 0.5 * libm::exp(-0.5 * e * e)
             }
             _ => 1.0,
         };
         let score = filter * w_row * w_width * w_scale * w_sat * w_contrast * w_track;
+        if score < cfg.min_score {
+            return None;
+        }
         // Sub-pixel centroid, Eq (7): over the segment above a tenth of the peak (within the
         // winning window), summed over the spot's rows, background removed.
         let tt = cfg.scales[scale].1;
@@ -406,6 +467,24 @@ impl SpotDetector {
             contrast,
         })
     }
+}
+
+/// N1, N2 and the maximum in a window of 33 columns around the spot, over the band's rows.
+fn spot_stats(img: &GrayView, line: &EpipolarLine, x: f64, band_rows: usize) -> BandStats {
+    let w = img.width();
+    let h = img.height() as i64;
+    let (x0, x1) = ((x as usize).saturating_sub(16), (x as usize + 16).min(w - 1));
+    let yc = libm::round(line.y_at(x)) as i64;
+    let mut st = BandStats::default();
+    for y in (yc - band_rows as i64).max(0)..=(yc + band_rows as i64).min(h - 1) {
+        for &v in &img.row(y as usize)[x0..=x1] {
+            st.n1 += (v >= 252) as u32;
+            st.n2 += (248..=251).contains(&v) as u32;
+            st.max = st.max.max(v);
+            st.pixels += 1;
+        }
+    }
+    st
 }
 
 /// The straightforward reference: the brightest pixel of the band, then the intensity centroid

@@ -61,5 +61,5 @@ fn counts_saturation_for_light_compensation() {
     let r = det.detect(&GrayView::packed(&img, W, H).unwrap(), &line);
     assert!(r.stats.n1 > 0);
     assert_eq!(r.stats.max, 255);
-    assert_eq!(r.stats.pixels, (W * 21) as u32);
+    assert_eq!(r.stats.pixels, 33 * 21, "counted around the spot");
 }
