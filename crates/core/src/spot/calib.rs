@@ -55,7 +55,10 @@ impl Rng {
 
 /// Total-least-squares line through `points` (those for which `keep` holds): returns
 /// `(centroid, unit direction)`.
-fn tls(points: &[(f64, f64)], keep: impl Fn(usize) -> bool) -> Option<((f64, f64), (f64, f64), usize)> {
+/// A point and a unit direction.
+type Line2 = ((f64, f64), (f64, f64));
+
+fn tls(points: &[(f64, f64)], keep: impl Fn(usize) -> bool) -> Option<Line2> {
     let (mut n, mut mx, mut my) = (0usize, 0.0, 0.0);
     for (i, p) in points.iter().enumerate() {
         if keep(i) {
@@ -79,7 +82,7 @@ fn tls(points: &[(f64, f64)], keep: impl Fn(usize) -> bool) -> Option<((f64, f64
     }
     // Principal direction of the 2x2 scatter matrix: minimises perpendicular distances.
     let angle = 0.5 * libm::atan2(2.0 * sxy, sxx - syy);
-    Some(((mx, my), (libm::cos(angle), libm::sin(angle)), n))
+    Some(((mx, my), (libm::cos(angle), libm::sin(angle))))
 }
 
 fn dist(p: (f64, f64), c: (f64, f64), d: (f64, f64)) -> f64 {
@@ -117,7 +120,7 @@ pub fn fit_epipolar_line(points: &[(f64, f64)], tol_px: f64, cx: f64) -> Result<
     let (mut c, mut dir) = (p, d);
     for _ in 0..2 {
         let (c0, d0) = (c, dir);
-        let Some((c1, d1, _)) = tls(points, |i| dist(points[i], c0, d0) <= tol_px) else {
+        let Some((c1, d1)) = tls(points, |i| dist(points[i], c0, d0) <= tol_px) else {
             return Err(FitError::Degenerate);
         };
         c = c1;

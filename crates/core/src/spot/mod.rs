@@ -322,7 +322,7 @@ impl SpotDetector {
                     scale = i;
                 }
             }
-            let Some(det) = self.evaluate(img, line, x, f_best, scale, median as f64, row_sigma) else {
+            let Some(det) = self.evaluate(img, line, x, (f_best, scale), median as f64, row_sigma) else {
                 continue;
             };
             if best.is_none_or(|b| det.score > b.score) {
@@ -338,8 +338,7 @@ impl SpotDetector {
         img: &GrayView,
         line: &EpipolarLine,
         x: usize,
-        filter: f64,
-        scale: usize,
+        (filter, scale): (f64, usize),
         background: f64,
         row_sigma: f64,
     ) -> Option<Detection> {
