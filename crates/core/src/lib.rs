@@ -6,7 +6,7 @@
 //! - [`geometry`]: the triangulation sensor of the paper's section 2.1 (Eq 1-4, 6, 12).
 //! - [`image`]: zero-copy views of 8-bit frames; [`spot`]: the laser return in a frame
 //!   (section 2.2: band, matched filters, sub-pixel, epipolar self-calibration);
-//!   [`exposure`]: light compensation (section 2.2.2).
+//!   [`exposure`]: light compensation (section 2.2.2); [`ranging`]: frame to range.
 //! - [`sample`]: the one range-sample type every source produces and every consumer reads.
 //! - [`plane`]: the planar-patch range identities of section 3 (Eq 8, 9) shared by the
 //!   simulator's tests and the trackers.
@@ -19,6 +19,7 @@ pub mod exposure;
 pub mod geometry;
 pub mod image;
 pub mod plane;
+pub mod ranging;
 pub mod sample;
 pub mod spot;
 pub mod track;

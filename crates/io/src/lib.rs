@@ -1,6 +1,7 @@
 //! vcane-io: the file formats of vcane and safe ways to write them.
 //!
 //! - [`profile_csv`]: the range-profile CSV that every tool reads and writes.
+//! - [`frames`]: camera frames (PGM/PNG/JPEG folders, raw streams, sequence sidecars).
 //! - [`features`]: the feature-event JSON Lines format.
 //! - [`scans`]: readers for recorded 2-D laser scans (CARMEN `FLASER` logs, bearing/range JSON).
 //! - [`atomic`]: write files so that a crash never leaves a half-written output.
@@ -8,6 +9,7 @@
 
 pub mod atomic;
 pub mod features;
+pub mod frames;
 pub mod profile_csv;
 pub mod scans;
 

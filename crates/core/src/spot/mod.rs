@@ -21,6 +21,7 @@
 //! The detector owns fixed buffers sized for [`MAX_WIDTH`] columns: no allocation per frame.
 
 pub mod calib;
+pub mod stripe;
 
 use crate::image::GrayView;
 
