@@ -5,8 +5,8 @@
 //! Measured (2026-12-13, `cargo test --release -p vcane-eval --test real_laser_line --
 //! --nocapture`): on the on/off differences (red-minus-green-and-blue channel) the line is found
 //! in 74.7 % of the columns, neighbouring rows agree within 2 px in 98.0 % of pairs, and 98.6 %
-//! of the no-return columns carry no on/off mark above 40 grey levels (asserted: > 30 %, > 85 %,
-//! > 80 %). The range model fitted with one table entry left out predicts it within 3.1 % up to
+//! of the no-return columns carry no on/off mark above 40 grey levels (asserted: more than 30 %,
+//! 85 % and 80 %). The range model fitted with one table entry left out predicts it within 3.1 % up to
 //! 1 m and within 1.05 rows everywhere (asserted: 5 %, 1.5 rows; at 2.45 m one row is 20 % of
 //! range).
 
