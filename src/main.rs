@@ -36,6 +36,14 @@ enum Command {
     Detect(Box<cmd::detect::DetectArgs>),
     /// Score the feature detectors on the simulated suite.
     Eval(cmd::eval::EvalArgs),
+    /// Render the camera frames of a simulated pivot (PGM sequence and JSON sidecar).
+    Simulate(Box<cmd::simulate::SimulateArgs>),
+    /// Calibrate a device from frames: epipolar line and range model.
+    Calibrate(Box<cmd::calibrate::CalibrateArgs>),
+    /// Turn camera frames (a folder or a raw stream) into a range profile.
+    Range(Box<cmd::range::RangeArgs>),
+    /// Reproduce the paper's Figure 3: ranging accuracy against distance, on simulated frames.
+    Figure3(cmd::figure3::Figure3Args),
 }
 
 fn main() -> ExitCode {
@@ -48,6 +56,10 @@ fn main() -> ExitCode {
         Command::Figure1(a) => cmd::figure1::run(a),
         Command::Detect(a) => cmd::detect::run(*a),
         Command::Eval(a) => cmd::eval::run(a),
+        Command::Simulate(a) => cmd::simulate::run(*a),
+        Command::Calibrate(a) => cmd::calibrate::run(*a),
+        Command::Range(a) => cmd::range::run(*a),
+        Command::Figure3(a) => cmd::figure3::run(a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

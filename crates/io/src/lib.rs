@@ -1,6 +1,7 @@
 //! vcane-io: the file formats of vcane and safe ways to write them.
 //!
 //! - [`profile_csv`]: the range-profile CSV that every tool reads and writes.
+//! - [`calib`]: the calibration file of a triangulation device.
 //! - [`frames`]: camera frames (PGM/PNG/JPEG folders, raw streams, sequence sidecars).
 //! - [`features`]: the feature-event JSON Lines format.
 //! - [`scans`]: readers for recorded 2-D laser scans (CARMEN `FLASER` logs, bearing/range JSON).
@@ -8,6 +9,7 @@
 #![warn(missing_docs)]
 
 pub mod atomic;
+pub mod calib;
 pub mod features;
 pub mod frames;
 pub mod profile_csv;

@@ -183,6 +183,28 @@ pub fn write_profile_to(
     Ok(())
 }
 
+/// One row of the CSV `vcane range` writes: the range-profile columns plus the detection.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RangeRow {
+    /// Time, seconds.
+    pub t_s: f64,
+    /// Range, metres, `None` for no return.
+    pub range_m: Option<f64>,
+    /// Spot offset along the epipolar line, pixels.
+    pub spot_px: Option<f64>,
+    /// Detection score.
+    pub score: Option<f64>,
+}
+
+/// Header of [`write_range_row`]'s rows.
+pub const RANGE_HEADER: &str = "t_s,range_m,spot_px,score";
+
+/// Write one `vcane range` row (without the header).
+pub fn write_range_row(w: &mut impl std::io::Write, r: &RangeRow) -> std::io::Result<()> {
+    let opt = |v: Option<f64>| v.map_or(String::new(), |v| format!("{v}"));
+    writeln!(w, "{},{},{},{}", r.t_s, opt(r.range_m), opt(r.spot_px), opt(r.score))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -7,7 +7,7 @@
 //! - [`noise`]: what a real sensor makes of the true range and pitch.
 //! - [`profile`]: sampled range profiles with their ground truth.
 //! - [`camera`]: 8-bit camera frames of the laser return (renderer, misaligned devices,
-//!   distractors).
+//!   distractors); [`sequence`]: frame sequences of a pivot with the device's light compensation.
 #![warn(missing_docs)]
 
 pub mod camera;
@@ -17,6 +17,7 @@ pub mod noise;
 pub mod profile;
 pub mod raycast;
 pub mod scene;
+pub mod sequence;
 
 pub use motion::{Hand, Motion, MotionConfig, Pose, Trajectory};
 pub use noise::{NoiseConfig, PitchNoise, RangeNoise};
