@@ -3,7 +3,7 @@
 use std::path::PathBuf;
 
 use anyhow::{Context, Result, bail};
-use clap::{Args, Parser};
+use clap::Args;
 use vcane_io::frames::{Frame, FrameInfo, SIDECAR, Sequence, write_pgm};
 use vcane_sim::camera::Device;
 use vcane_sim::sequence::{SequenceConfig, render_sequence};
@@ -40,19 +40,8 @@ pub struct SimulateArgs {
     calibration: bool,
 }
 
-#[derive(Parser)]
-struct Wrap {
-    #[command(flatten)]
-    a: SimulateArgs,
-}
-
-/// Parse `SimulateArgs` from an argument list (the demo reuses the command).
-pub fn args_from(list: &[&str]) -> Result<SimulateArgs> {
-    Ok(Wrap::try_parse_from(std::iter::once("simulate").chain(list.iter().copied()))?.a)
-}
-
 pub fn run(a: SimulateArgs) -> Result<()> {
-    if !(a.ambient >= 0.0 && a.ambient.is_finite()) || !(0.0..=1.0).contains(&a.distractors) {
+    if !(a.ambient >= 0.0 && a.ambient.is_finite() && (0.0..=1.0).contains(&a.distractors)) {
         bail!("--ambient must be >= 0 and --distractors within 0..=1");
     }
     let setup = a.sim.setup()?;
