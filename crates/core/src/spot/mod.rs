@@ -136,7 +136,7 @@ pub struct FrameResult {
 pub struct SpotDetector {
     cfg: SpotConfig,
     prof: [u8; MAX_WIDTH],
-    row: [i16; MAX_WIDTH],
+    band_rows: usize,
     s1: [u32; MAX_WIDTH + 1],
     s2: [u32; MAX_WIDTH + 1],
     /// Recent spot columns (a ring), for the temporal prior.
@@ -160,7 +160,7 @@ impl SpotDetector {
         SpotDetector {
             cfg,
             prof: [0; MAX_WIDTH],
-            row: [0; MAX_WIDTH],
+            band_rows: 0,
             s1: [0; MAX_WIDTH + 1],
             s2: [0; MAX_WIDTH + 1],
             recent: [0.0; RECENT],
@@ -204,7 +204,7 @@ impl SpotDetector {
         let br = band_rows as i64;
         let mut st = BandStats::default();
         self.prof[..w].fill(0);
-        self.row[..w].fill(0);
+        self.band_rows = band_rows;
         // Walk the line in runs of columns sharing the same centre row.
         let mut x0 = 0;
         while x0 < w {
@@ -219,16 +219,17 @@ impl SpotDetector {
                     continue;
                 }
                 let r = &img.row(y as usize)[x0..x1];
-                let (p, rr) = (&mut self.prof[x0..x1], &mut self.row[x0..x1]);
-                for i in 0..r.len() {
-                    let v = r[i];
-                    st.n1 += (v >= 252) as u32;
-                    st.n2 += (248..=251).contains(&v) as u32;
-                    if v > p[i] {
-                        p[i] = v;
-                        rr[i] = k as i16;
-                    }
+                let p = &mut self.prof[x0..x1];
+                let (mut n1, mut n2) = (0u32, 0u32);
+                // Kept simple so that it vectorises: the row of each maximum is looked up later,
+                // for the few columns that become candidates.
+                for (&v, pm) in r.iter().zip(p.iter_mut()) {
+                    n1 += (v >= 252) as u32;
+                    n2 += (v.wrapping_sub(248) < 4) as u32;
+                    *pm = (*pm).max(v);
                 }
+                st.n1 += n1;
+                st.n2 += n2;
                 st.pixels += r.len() as u32;
             }
             x0 = x1;
@@ -299,7 +300,7 @@ impl SpotDetector {
                 break;
             }
         }
-        let mut best: Option<Detection> = None;
+        let mut best: Option<Scored> = None;
         let big_t = cfg.scales.iter().map(|s| s.1).max().unwrap_or(11);
         let first = big_t.max(libm::ceil(self.columns.0.max(0.0)) as usize);
         let last =
@@ -323,28 +324,47 @@ impl SpotDetector {
                     scale = i;
                 }
             }
-            let Some(det) = self.evaluate(img, line, x, (f_best, scale), median as f64, row_sigma) else {
+            let Some(c) = self.weigh(img, w, line, x, (f_best, scale), median as f64, row_sigma) else {
                 continue;
             };
-            if best.is_none_or(|b| det.score > b.score) {
-                best = Some(det);
+            if best.is_none_or(|b| c.score > b.score) {
+                best = Some(c);
             }
         }
-        best
+        // Only the winner is located to sub-pixel precision.
+        best.and_then(|c| self.locate(img, line, &c))
     }
 
-    /// Weigh a candidate by what else is known and locate it to sub-pixel precision.
-    fn evaluate(
+    /// Offset from the line's row of the band pixel that holds column `x`'s maximum.
+    fn row_of(&self, img: &GrayView, line: &EpipolarLine, x: usize) -> i64 {
+        let yc = libm::round(line.y_at(x as f64)) as i64;
+        let br = self.band_rows as i64;
+        let h = img.height() as i64;
+        let target = self.prof[x];
+        // Nearest to the line first, so that ties favour the line.
+        for d in 0..=br {
+            for k in [d, -d] {
+                let y = yc + k;
+                if (0..h).contains(&y) && img.get(x, y as usize) == target {
+                    return k;
+                }
+            }
+        }
+        0
+    }
+
+    /// Weigh a candidate by what else is known.
+    fn weigh(
         &self,
         img: &GrayView,
+        w: usize,
         line: &EpipolarLine,
         x: usize,
         (filter, scale): (f64, usize),
         background: f64,
         row_sigma: f64,
-    ) -> Option<Detection> {
+    ) -> Option<Scored> {
         let cfg = &self.cfg;
-        let w = img.width().min(MAX_WIDTH);
         let peak = self.prof[x] as f64;
         // Local background: the lower of the two flanks just outside the largest window.
         let t = cfg.scales[2].1;
@@ -373,8 +393,8 @@ impl SpotDetector {
         }
         let fwhm = (b - a + 1) as f64;
         // Row on the line.
-        let k = self.row[x] as f64;
         let y_line = line.y_at(x as f64);
+        let k = self.row_of(img, line, x) as f64;
         let dy = libm::round(y_line) + k - y_line;
         // The weights: each in 0..=1.
         let w_row = libm::exp(-0.5 * (dy / row_sigma) * (dy / row_sigma));
@@ -391,9 +411,15 @@ impl SpotDetector {
             _ => 1.0,
         };
         let score = filter * w_row * w_width * w_scale * w_sat * w_contrast * w_track;
-        if score < cfg.min_score {
-            return None;
-        }
+        (score >= cfg.min_score).then_some(Scored { x, score, filter, scale, contrast, local_bg })
+    }
+
+    /// Sub-pixel position of a weighed candidate.
+    fn locate(&self, img: &GrayView, line: &EpipolarLine, c: &Scored) -> Option<Detection> {
+        let Scored { x, score, filter, scale, contrast, local_bg } = *c;
+        let cfg = &self.cfg;
+        let w = img.width().min(MAX_WIDTH);
+        let y_line = line.y_at(x as f64);
         // Sub-pixel centroid, Eq (7): over the segment above a tenth of the peak (within the
         // winning window), summed over the spot's rows, background removed.
         let tt = cfg.scales[scale].1;
@@ -406,7 +432,7 @@ impl SpotDetector {
         while b + 1 < w && b - x < tt && self.prof[b + 1] as f64 > tenth {
             b += 1;
         }
-        let yc = libm::round(y_line) as i64 + self.row[x] as i64;
+        let yc = libm::round(y_line) as i64 + self.row_of(img, line, x);
         let h = img.height() as i64;
         // Per-pixel background from rows 4-6 away from the spot.
         let (mut bg_sum, mut bg_n) = (0.0, 0.0);
@@ -467,6 +493,17 @@ impl SpotDetector {
             contrast,
         })
     }
+}
+
+/// A candidate with its weights applied.
+#[derive(Clone, Copy, Debug)]
+struct Scored {
+    x: usize,
+    score: f64,
+    filter: f64,
+    scale: usize,
+    contrast: f64,
+    local_bg: f64,
 }
 
 /// N1, N2 and the maximum in a window of 33 columns around the spot, over the band's rows.
