@@ -324,7 +324,7 @@ impl SpotDetector {
                     scale = i;
                 }
             }
-            let Some(c) = self.weigh(img, w, line, x, (f_best, scale), median as f64, row_sigma) else {
+            let Some(c) = self.weigh(img, line, x, (f_best, scale), median as f64, row_sigma) else {
                 continue;
             };
             if best.is_none_or(|b| c.score > b.score) {
@@ -357,7 +357,6 @@ impl SpotDetector {
     fn weigh(
         &self,
         img: &GrayView,
-        w: usize,
         line: &EpipolarLine,
         x: usize,
         (filter, scale): (f64, usize),
@@ -365,6 +364,7 @@ impl SpotDetector {
         row_sigma: f64,
     ) -> Option<Scored> {
         let cfg = &self.cfg;
+        let w = img.width().min(MAX_WIDTH);
         let peak = self.prof[x] as f64;
         // Local background: the lower of the two flanks just outside the largest window.
         let t = cfg.scales[2].1;
