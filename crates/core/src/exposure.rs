@@ -1,12 +1,15 @@
 //! Light compensation (paper section 2.2.2): keep the band near the epipolar line bright but not
 //! saturated by changing integration time and gain for the next frame.
 //!
-//! `N1` counts band pixels in 252..=255 and `N2` those in 248..=251; the target is `N1 = 0` and
-//! `N2 > 0` (the whole dynamic range used, nothing clipped). The heuristic: saturated pixels cut
-//! the exposure (more of them, a deeper cut); a band whose brightest pixel is well below 248
-//! raises it in proportion (the response is linear), bounded per frame so that a distractor
-//! passing through cannot throw it far. Integration time moves first; gain only when time is
-//! at its limit (gain amplifies the noise).
+//! `N1` counts band pixels in 252..=255 and `N2` those in 248..=251; the paper's ideal is
+//! `N1 = 0` and `N2 > 0` (the whole dynamic range used, nothing clipped). A laser spot twinkles
+//! (speckle makes its peak vary by a few tens of percent from frame to frame), so aiming at
+//! 248..=251 every frame would clip it every other frame and hunt. The heuristic therefore keeps
+//! a dead band: saturated pixels (`N1 > 0`) cut the exposure (more of them, a deeper cut); a
+//! brightest pixel below [`HOLD_FROM`] raises it in proportion towards [`AIM`] (the response is
+//! linear); in between (with `N2 > 0` as the top of it) nothing changes. Steps are bounded per
+//! frame so that a distractor passing through cannot throw it far. Integration time moves first;
+//! gain only when time is at its limit (gain amplifies the noise).
 
 use crate::spot::BandStats;
 
@@ -58,6 +61,11 @@ fn split(t: f64, lim: &ExposureLimits) -> Exposure {
     }
 }
 
+/// Brightest pixel from which the exposure is held.
+pub const HOLD_FROM: f64 = 140.0;
+/// Where a raise aims the brightest pixel.
+pub const AIM: f64 = 200.0;
+
 /// The exposure for the next frame from this frame's band statistics.
 pub fn next_exposure(current: Exposure, stats: &BandStats, lim: &ExposureLimits) -> Exposure {
     let t = total(current);
@@ -71,12 +79,12 @@ pub fn next_exposure(current: Exposure, stats: &BandStats, lim: &ExposureLimits)
         } else {
             0.8
         }
-    } else if stats.n2 > 0 {
-        1.0 // on target
+    } else if stats.n2 > 0 || stats.max as f64 >= HOLD_FROM {
+        1.0 // on target: in the dead band
     } else {
-        // Below target: scale the brightest pixel up to about 245 (the response is linear).
+        // Below the dead band: scale the brightest pixel up towards AIM (the response is linear).
         let m = (stats.max as f64).max(1.0);
-        (245.0 / m).min(lim.max_step)
+        (AIM / m).min(lim.max_step)
     };
     split(t * factor.clamp(1.0 / lim.max_step, lim.max_step), lim)
 }
@@ -96,8 +104,9 @@ mod tests {
         assert!(total(next_exposure(e, &stats(5000, 0, 255), &lim)) < 0.3e-3);
         assert!(total(next_exposure(e, &stats(3, 0, 255), &lim)) < 1e-3);
         assert_eq!(next_exposure(e, &stats(0, 4, 250), &lim), e);
+        assert_eq!(next_exposure(e, &stats(0, 0, 200), &lim), e, "dead band");
         let up = next_exposure(e, &stats(0, 0, 100), &lim);
-        assert!((total(up) - 2.45e-3).abs() < 1e-9);
+        assert!((total(up) - 2.0e-3).abs() < 1e-9);
         // Beyond the longest time, gain takes over.
         let long = Exposure { integration_s: lim.max_integration_s, gain: 1.0 };
         let g = next_exposure(long, &stats(0, 0, 60), &lim);

@@ -328,6 +328,17 @@ fn measure(
                 );
             }
         } else if let Some(v) = got {
+            if std::env::var("VCANE_DEBUG_ERR").is_ok() && (v - r).abs() > 2.0 * sigma_q {
+                eprintln!(
+                    "large error at {r} m frame {k}: {:+.1} mm, refl {:.2} inc {:.0} amb {:.0}, det {:?}, distractors {:?}",
+                    (v - r) * 1e3,
+                    wall.reflectance,
+                    wall.incidence.to_degrees(),
+                    wall.ambient,
+                    res.detection.map(|d| (d.x_px, d.contrast, d.score)),
+                    s.distractors
+                );
+            }
             errs.push(v - r);
         }
         if bad(reference) {

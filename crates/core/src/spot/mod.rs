@@ -85,7 +85,7 @@ impl Default for SpotConfig {
             row_sigma_px: 1.5,
             expected_fwhm_px: 3.0,
             track_sigma_px: 40.0,
-            min_score: 0.05,
+            min_score: 0.25,
         }
     }
 }
@@ -434,26 +434,43 @@ impl SpotDetector {
         }
         let yc = libm::round(y_line) as i64 + self.row_of(img, line, x);
         let h = img.height() as i64;
-        // Per-pixel background from rows 4-6 away from the spot.
-        let (mut bg_sum, mut bg_n) = (0.0, 0.0);
-        for dy in [-6i64, -5, -4, 4, 5, 6] {
-            let y = yc + dy;
-            if y < 0 || y >= h {
-                continue;
+        // Background under the spot: from rows 4-6 away on both sides, per column, smoothed to a
+        // straight line across the window (a lamp's glow nearby slopes; a flat estimate would
+        // pull the centroid up the slope).
+        let (lo_c, hi_c) = (a.saturating_sub(2), (b + 2).min(w - 1));
+        let (mut n, mut sx, mut sy, mut sxx, mut sxy) = (0.0, 0.0, 0.0, 0.0, 0.0);
+        for xx in lo_c..=hi_c {
+            let (mut cs, mut cn) = (0.0, 0.0);
+            for dy in [-6i64, -5, -4, 4, 5, 6] {
+                let y = yc + dy;
+                if y >= 0 && y < h {
+                    cs += img.get(xx, y as usize) as f64;
+                    cn += 1.0;
+                }
             }
-            for xx in a..=b {
-                bg_sum += img.get(xx, y as usize) as f64;
-                bg_n += 1.0;
+            if cn > 0.0 {
+                let (x, v) = (xx as f64 - x as f64, cs / cn);
+                n += 1.0;
+                sx += x;
+                sy += v;
+                sxx += x * x;
+                sxy += x * v;
             }
         }
-        let pix_bg = if bg_n > 0.0 { bg_sum / bg_n } else { local_bg };
+        let (bg0, bg1) = if n >= 2.0 && (n * sxx - sx * sx).abs() > 1e-9 {
+            let slope = (n * sxy - sx * sy) / (n * sxx - sx * sx);
+            ((sy - slope * sx) / n, slope)
+        } else {
+            (local_bg, 0.0)
+        };
         // Column sums over the spot's rows, background removed.
         let col = |xx: usize| -> f64 {
+            let bg = bg0 + bg1 * (xx as f64 - x as f64);
             let mut v = 0.0;
             for dy in -2i64..=2 {
                 let y = yc + dy;
                 if y >= 0 && y < h {
-                    v += img.get(xx, y as usize) as f64 - pix_bg;
+                    v += img.get(xx, y as usize) as f64 - bg;
                 }
             }
             v
