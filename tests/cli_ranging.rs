@@ -1,0 +1,133 @@
+//! The ranging tools as processes: simulate -> calibrate -> range, and bad frames.
+
+use std::io::Write;
+use std::path::Path;
+use std::process::{Command, Output, Stdio};
+
+fn vcane(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_vcane")).args(args).output().expect("vcane runs")
+}
+
+fn err(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+fn p(path: &Path) -> &str {
+    path.to_str().unwrap()
+}
+
+/// A calibration set and a short pivot, calibrated. Returns (calib.json, pivot folder).
+fn setup(dir: &Path) -> (std::path::PathBuf, std::path::PathBuf) {
+    let cal_dir = dir.join("cal");
+    let o = vcane(&["simulate", "--scene", "wall", "--calibration", "--out", p(&cal_dir)]);
+    assert!(o.status.success(), "{}", err(&o));
+    assert!(cal_dir.join("distances.csv").exists());
+    let calib = dir.join("calib.json");
+    let o = vcane(&[
+        "calibrate",
+        "--frames",
+        p(&cal_dir),
+        "--distances",
+        p(&cal_dir.join("distances.csv")),
+        "--out",
+        p(&calib),
+    ]);
+    assert!(o.status.success(), "{}", err(&o));
+    let text = String::from_utf8_lossy(&o.stdout);
+    assert!(text.contains("epipolar line") && text.contains("range model from"), "{text}");
+    let piv = dir.join("pivot");
+    let o = vcane(&["simulate", "--scene", "curb-down", "--omega-deg-s", "45", "--out", p(&piv)]);
+    assert!(o.status.success(), "{}", err(&o));
+    (calib, piv)
+}
+
+#[test]
+fn simulate_calibrate_range_gives_the_true_ranges() {
+    let dir = tempfile::tempdir().unwrap();
+    let (calib, piv) = setup(dir.path());
+    let out = dir.path().join("ranges.csv");
+    let o = vcane(&["range", "--frames", p(&piv), "--calib", p(&calib), "--out", p(&out)]);
+    assert!(o.status.success(), "{}", err(&o));
+    let seq: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(piv.join("sequence.json")).unwrap()).unwrap();
+    let text = std::fs::read_to_string(&out).unwrap();
+    let mut lines = text.lines();
+    assert_eq!(lines.next(), Some("t_s,range_m,spot_px,score"));
+    let (mut good, mut n, mut invented) = (0, 0, 0);
+    for (row, fr) in lines.zip(seq["frames"].as_array().unwrap()) {
+        let cells: Vec<&str> = row.split(',').collect();
+        let truth = fr["true_range_m"].as_f64();
+        match (cells[1].parse::<f64>().ok(), truth) {
+            (Some(m), Some(t)) => {
+                n += 1;
+                good += ((m - t).abs() < 0.03f64.max(0.02 * t)) as usize;
+            }
+            (Some(_), None) => invented += 1,
+            _ => {}
+        }
+    }
+    assert_eq!(invented, 0);
+    assert!(n > 10 && good as f64 >= 0.95 * n as f64, "{good} of {n} within tolerance");
+}
+
+#[test]
+fn bad_frames_are_named_and_keep_going_survives_them() {
+    let dir = tempfile::tempdir().unwrap();
+    let (calib, piv) = setup(dir.path());
+    // A truncated frame and a frame of the wrong size in the folder.
+    std::fs::write(piv.join("frame000003.pgm"), b"P5\n1024 768\n255\n\x01\x02\x03").unwrap();
+    std::fs::write(piv.join("frame000005.pgm"), b"P5\n2 2\n255\n\x01\x02\x03\x04").unwrap();
+    let out = dir.path().join("r.csv");
+    let o = vcane(&["range", "--frames", p(&piv), "--calib", p(&calib), "--out", p(&out)]);
+    assert!(!o.status.success());
+    assert!(err(&o).contains("frame000003.pgm"), "{}", err(&o));
+    assert!(!out.exists(), "no partial output");
+    let o = vcane(&["range", "--frames", p(&piv), "--calib", p(&calib), "--out", p(&out), "--keep-going"]);
+    assert!(o.status.success(), "{}", err(&o));
+    assert!(err(&o).contains("2 bad frames"), "{}", err(&o));
+    let rows = std::fs::read_to_string(&out).unwrap();
+    let r3: Vec<&str> = rows.lines().nth(4).unwrap().split(',').collect();
+    assert_eq!(r3[1], "", "bad frame written as no return");
+    // An empty folder.
+    let empty = dir.path().join("empty");
+    std::fs::create_dir(&empty).unwrap();
+    let o = vcane(&["range", "--frames", p(&empty), "--calib", p(&calib), "--out", p(&out)]);
+    assert!(!o.status.success() && err(&o).contains("no frames"), "{}", err(&o));
+}
+
+#[test]
+fn raw_stream_on_stdin_and_a_stream_cut_mid_frame() {
+    let dir = tempfile::tempdir().unwrap();
+    let (calib, piv) = setup(dir.path());
+    // Two whole frames from the pivot, then half a frame.
+    let mut bytes = Vec::new();
+    for k in 0..2 {
+        let img = image::open(piv.join(format!("frame{k:06}.pgm"))).unwrap().to_luma8();
+        bytes.extend_from_slice(img.as_raw());
+    }
+    bytes.extend_from_slice(&vec![0u8; 1024 * 384]);
+    let out = dir.path().join("raw.csv");
+    let run = |keep: bool| {
+        let mut args = vec!["range", "--raw", "1024x768", "--calib", p(&calib), "--out", p(&out)];
+        if keep {
+            args.push("--keep-going");
+        }
+        let mut child = Command::new(env!("CARGO_BIN_EXE_vcane"))
+            .args(&args)
+            .stdin(Stdio::piped())
+            .stderr(Stdio::piped())
+            .stdout(Stdio::piped())
+            .spawn()
+            .unwrap();
+        child.stdin.take().unwrap().write_all(&bytes).unwrap();
+        child.wait_with_output().unwrap()
+    };
+    let o = run(false);
+    assert!(!o.status.success());
+    assert!(err(&o).contains("stdin frame 2") && err(&o).contains("mid-frame"), "{}", err(&o));
+    let o = run(true);
+    assert!(o.status.success(), "{}", err(&o));
+    assert_eq!(std::fs::read_to_string(&out).unwrap().lines().count(), 4);
+    let o = vcane(&["range", "--raw", "10by10", "--calib", p(&calib), "--out", p(&out)]);
+    assert!(!o.status.success() && err(&o).contains("WIDTHxHEIGHT"));
+}
