@@ -11,10 +11,13 @@
 //! - [`plane`]: the planar-patch range identities of section 3 (Eq 8, 9) shared by the
 //!   simulator's tests and the trackers.
 //! - [`track`]: EKF trackers of the range profile and feature detection (section 3).
+//! - [`cue`]: the continuous range cue and the feature patterns for the hand or the ear.
+//! - [`wire`]: byte-level frames of serial 1-D lidars (Benewake TF-Luna, TFmini-S, TFmini Plus).
 #![cfg_attr(not(feature = "std"), no_std)]
 #![forbid(unsafe_code)]
 #![warn(missing_docs)]
 
+pub mod cue;
 pub mod exposure;
 pub mod geometry;
 pub mod image;
@@ -23,6 +26,7 @@ pub mod ranging;
 pub mod sample;
 pub mod spot;
 pub mod track;
+pub mod wire;
 
 pub use geometry::{GeometryError, RangeModel, Sensor};
 pub use sample::RangeSample;
