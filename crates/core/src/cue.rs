@@ -290,7 +290,7 @@ impl CueEngine {
         }
         match self.range_m.and_then(|r| self.range.map(r)) {
             Some((i, rate, tone)) => {
-                let phase = (t_s * rate).fract();
+                let phase = t_s * rate - libm::floor(t_s * rate);
                 let on = phase < 0.5;
                 Command {
                     intensity: if on { i } else { 0.0 },

@@ -183,7 +183,7 @@ impl SpotDetector {
         }
         let mut v = [0.0; RECENT];
         v[..n].copy_from_slice(&self.recent[..n]);
-        v[..n].sort_by(f64::total_cmp);
+        v[..n].sort_unstable_by(f64::total_cmp);
         Some(v[n / 2])
     }
 
