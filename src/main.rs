@@ -44,6 +44,12 @@ enum Command {
     Range(Box<cmd::range::RangeArgs>),
     /// Reproduce the paper's Figure 3: ranging accuracy against distance, on simulated frames.
     Figure3(cmd::figure3::Figure3Args),
+    /// Run the device: a source through tracking and cues into sinks (live or offline).
+    Run(Box<cmd::run::RunArgs>),
+    /// Replay a recorded session and check that it reproduces the same features and cues.
+    Replay(cmd::run::ReplayArgs),
+    /// Print or check the processing configuration (tracker, cues, patterns).
+    Config(cmd::run::ConfigArgs),
 }
 
 fn main() -> ExitCode {
@@ -60,6 +66,9 @@ fn main() -> ExitCode {
         Command::Calibrate(a) => cmd::calibrate::run(*a),
         Command::Range(a) => cmd::range::run(*a),
         Command::Figure3(a) => cmd::figure3::run(a),
+        Command::Run(a) => cmd::run::run(*a),
+        Command::Replay(a) => cmd::run::replay(a),
+        Command::Config(a) => cmd::run::config(a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

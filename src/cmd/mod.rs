@@ -8,5 +8,6 @@ pub mod figure1;
 pub mod figure3;
 pub mod profile;
 pub mod range;
+pub mod run;
 pub mod scenes;
 pub mod simulate;

@@ -5,15 +5,20 @@
 //! - [`frames`]: camera frames (PGM/PNG/JPEG folders, raw streams, sequence sidecars).
 //! - [`features`]: the feature-event JSON Lines format.
 //! - [`scans`]: readers for recorded 2-D laser scans (CARMEN `FLASER` logs, bearing/range JSON).
+//! - [`session`]: session recordings (JSON Lines) for `vcane replay`.
+//! - [`wav`]: WAV rendering of the cue track; [`actuator`]: the serial vibration-board protocol.
 //! - [`atomic`]: write files so that a crash never leaves a half-written output.
 #![warn(missing_docs)]
 
+pub mod actuator;
 pub mod atomic;
 pub mod calib;
 pub mod features;
 pub mod frames;
 pub mod profile_csv;
 pub mod scans;
+pub mod session;
+pub mod wav;
 
 pub use atomic::{write_atomic, write_json_atomic};
 pub use profile_csv::{CsvError, ProfileRow, ReadProfile, read_profile, write_profile};

@@ -1,0 +1,186 @@
+//! Session recordings: everything a run consumed and produced, in one JSON Lines file that
+//! `vcane replay` reproduces exactly and other tools can read.
+//!
+//! The first line is the header, then one record per line, in time order:
+//!
+//! ```text
+//! {"vcane_session":1,"source":"sim:curb-up","config":{...}}
+//! {"rec":"sample","t_s":0.0,"range_m":1.23,"pitch_rad":-0.9}
+//! {"rec":"fault","t_s":2.5,"message":"no data from /dev/ttyUSB0 for 200 ms"}
+//! {"rec":"recovered","t_s":3.1}
+//! {"rec":"feature","index":42,"decided_index":43,"t_s":2.8,...}
+//! {"rec":"cue","t_s":2.8667,"event":"jump_farther"}
+//! {"rec":"end","t_s":9.9,"samples":150}
+//! ```
+//!
+//! `sample`, `fault` and `recovered` are the inputs (a camera source records its ranges, not its
+//! frames); `feature` and `cue` are the outputs (`cue` records each pattern trigger; the cue track
+//! between them follows from the ranges). Each record is flushed as it is written, so a recording
+//! cut short by a power loss still replays up to its last complete line.
+
+use std::io::{BufRead, Write};
+use std::path::Path;
+
+use serde::{Deserialize, Serialize};
+
+use crate::features::FeatureRecord;
+
+/// Format version.
+pub const VERSION: u32 = 1;
+
+/// The header line.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Header {
+    /// Format version.
+    pub vcane_session: u32,
+    /// The source, as given on the command line.
+    pub source: String,
+    /// The processing configuration (tracker and cues), as JSON.
+    pub config: serde_json::Value,
+}
+
+/// One record.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "rec", rename_all = "snake_case")]
+pub enum Record {
+    /// A range sample.
+    Sample {
+        /// Time, seconds.
+        t_s: f64,
+        /// Range, metres, or null for no return.
+        range_m: Option<f64>,
+        /// Pitch, radians, when known.
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        pitch_rad: Option<f64>,
+    },
+    /// The sensor stopped delivering.
+    Fault {
+        /// Time on the sample clock, seconds.
+        t_s: f64,
+        /// What happened.
+        message: String,
+    },
+    /// The sensor delivers again.
+    Recovered {
+        /// Time, seconds.
+        t_s: f64,
+    },
+    /// A detected feature.
+    Feature(FeatureRecord),
+    /// A cue pattern was triggered.
+    Cue {
+        /// Time, seconds.
+        t_s: f64,
+        /// `jump_nearer`, `jump_farther`, `crease`, `no_return` or `fault`.
+        event: String,
+    },
+    /// The run ended normally.
+    End {
+        /// Time, seconds.
+        t_s: f64,
+        /// Samples consumed.
+        samples: u64,
+    },
+}
+
+/// Writes a session, flushing every record.
+pub struct SessionWriter {
+    w: std::io::BufWriter<std::fs::File>,
+    path: std::path::PathBuf,
+}
+
+impl SessionWriter {
+    /// Create the file and write the header.
+    pub fn create(path: &Path, header: &Header) -> Result<SessionWriter, String> {
+        let f = std::fs::File::create(path).map_err(|e| format!("cannot create {}: {e}", path.display()))?;
+        let mut s = SessionWriter { w: std::io::BufWriter::new(f), path: path.to_path_buf() };
+        s.line(header)?;
+        Ok(s)
+    }
+
+    fn line<T: Serialize>(&mut self, v: &T) -> Result<(), String> {
+        let e = |e: std::io::Error| format!("cannot write {}: {e}", self.path.display());
+        serde_json::to_writer(&mut self.w, v).map_err(|x| e(std::io::Error::other(x)))?;
+        self.w.write_all(b"\n").map_err(e)?;
+        self.w.flush().map_err(e)
+    }
+
+    /// Append a record.
+    pub fn write(&mut self, r: &Record) -> Result<(), String> {
+        self.line(r)
+    }
+}
+
+/// A read session.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Session {
+    /// The header.
+    pub header: Header,
+    /// Complete records.
+    pub records: Vec<Record>,
+    /// Whether the file ended with an incomplete line (cut short).
+    pub truncated: bool,
+}
+
+/// Read a session; a final incomplete or unreadable line is dropped and reported as
+/// `truncated`, an unreadable line before it is an error naming it.
+pub fn read_session(path: &Path) -> Result<Session, String> {
+    let f = std::fs::File::open(path).map_err(|e| format!("cannot open {}: {e}", path.display()))?;
+    let mut lines: Vec<String> = Vec::new();
+    for (i, l) in std::io::BufReader::new(f).lines().enumerate() {
+        lines.push(l.map_err(|e| format!("{}:{}: cannot read: {e}", path.display(), i + 1))?);
+    }
+    let ends_clean = std::fs::read(path).map(|b| b.last() == Some(&b'\n')).unwrap_or(false);
+    let header: Header =
+        serde_json::from_str(lines.first().ok_or(format!("{}: empty file", path.display()))?)
+            .map_err(|e| format!("{}:1: not a vcane session header: {e}", path.display()))?;
+    if header.vcane_session != VERSION {
+        return Err(format!(
+            "{}: session format {} (this vcane reads {VERSION})",
+            path.display(),
+            header.vcane_session
+        ));
+    }
+    let mut records = Vec::new();
+    let mut truncated = false;
+    let n = lines.len();
+    for (i, l) in lines.iter().enumerate().skip(1) {
+        match serde_json::from_str::<Record>(l) {
+            Ok(r) if i + 1 < n || ends_clean => records.push(r),
+            Ok(_) => truncated = true, // a last line without its newline may be partial
+            Err(_) if i + 1 == n => truncated = true,
+            Err(e) => return Err(format!("{}:{}: {e}", path.display(), i + 1)),
+        }
+    }
+    Ok(Session { header, records, truncated })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn round_trip_and_a_recording_cut_short() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("s.jsonl");
+        let h =
+            Header { vcane_session: 1, source: "sim:wall".into(), config: serde_json::json!({"gate": 0.99}) };
+        let mut w = SessionWriter::create(&p, &h).unwrap();
+        w.write(&Record::Sample { t_s: 0.0, range_m: Some(1.0), pitch_rad: None }).unwrap();
+        w.write(&Record::Sample { t_s: 0.1, range_m: None, pitch_rad: Some(-0.5) }).unwrap();
+        w.write(&Record::Cue { t_s: 0.1, event: "no_return".into() }).unwrap();
+        drop(w);
+        let s = read_session(&p).unwrap();
+        assert_eq!(s.records.len(), 3);
+        assert!(!s.truncated);
+        // Power loss in the middle of a line.
+        let mut bytes = std::fs::read(&p).unwrap();
+        bytes.extend_from_slice(b"{\"rec\":\"sample\",\"t_s\":0.2,\"ran");
+        std::fs::write(&p, &bytes).unwrap();
+        let s = read_session(&p).unwrap();
+        assert_eq!(s.records.len(), 3);
+        assert!(s.truncated);
+        std::fs::write(&p, "not json\n").unwrap();
+        assert!(read_session(&p).unwrap_err().contains("s.jsonl:1"));
+    }
+}

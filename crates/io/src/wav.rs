@@ -1,0 +1,101 @@
+//! WAV rendering of the cue track (hound): mono 16-bit, the cue's tone at its intensity, one
+//! audio sample per `1/rate` seconds of *input* time (sample 0 is `t = start_s`), so a feature's
+//! pattern starts in the file exactly at the time of the sample that decided it.
+
+use std::path::Path;
+
+use vcane_core::cue::{Command, CueEngine};
+
+/// Something that says what the cue is at a time: a [`CueEngine`] fed in time order.
+pub trait CueSource {
+    /// The command at `t_s`.
+    fn command(&mut self, t_s: f64) -> Command;
+}
+
+impl CueSource for CueEngine {
+    fn command(&mut self, t_s: f64) -> Command {
+        CueEngine::command(self, t_s)
+    }
+}
+
+/// A streaming WAV writer of cue commands.
+pub struct WavCue {
+    writer: hound::WavWriter<std::io::BufWriter<std::fs::File>>,
+    rate: u32,
+    next: u64,
+    start_s: f64,
+    phase: f64,
+    path: std::path::PathBuf,
+    tmp: std::path::PathBuf,
+}
+
+impl WavCue {
+    /// Start a file (written to a temporary name, moved into place by [`WavCue::finish`]).
+    pub fn create(path: &Path, rate: u32, start_s: f64) -> Result<WavCue, String> {
+        let spec = hound::WavSpec {
+            channels: 1,
+            sample_rate: rate,
+            bits_per_sample: 16,
+            sample_format: hound::SampleFormat::Int,
+        };
+        let tmp = path.with_extension("wav.partial");
+        let writer = hound::WavWriter::create(&tmp, spec)
+            .map_err(|e| format!("cannot create {}: {e}", tmp.display()))?;
+        Ok(WavCue { writer, rate, next: 0, start_s, phase: 0.0, path: path.to_path_buf(), tmp })
+    }
+
+    /// Render audio up to (not including) input time `t_s` from `cue`.
+    pub fn render_until(&mut self, t_s: f64, cue: &mut impl CueSource) -> Result<(), String> {
+        let dt = 1.0 / self.rate as f64;
+        loop {
+            let t = self.start_s + self.next as f64 * dt;
+            if t >= t_s {
+                return Ok(());
+            }
+            let c = cue.command(t);
+            self.phase = (self.phase + c.tone_hz * dt).fract();
+            let v =
+                if c.tone_hz > 0.0 { c.intensity * (std::f64::consts::TAU * self.phase).sin() } else { 0.0 };
+            self.writer
+                .write_sample((v * 0.8 * i16::MAX as f64) as i16)
+                .map_err(|e| format!("cannot write {}: {e}", self.tmp.display()))?;
+            self.next += 1;
+        }
+    }
+
+    /// Samples written.
+    pub fn samples(&self) -> u64 {
+        self.next
+    }
+
+    /// Close the file and move it into place.
+    pub fn finish(self) -> Result<(), String> {
+        let (tmp, path) = (self.tmp.clone(), self.path.clone());
+        self.writer.finalize().map_err(|e| format!("cannot finish {}: {e}", tmp.display()))?;
+        std::fs::rename(&tmp, &path).map_err(|e| format!("cannot move {} into place: {e}", path.display()))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use vcane_core::cue::{Event, Patterns, RangeCue};
+
+    #[test]
+    fn a_feature_starts_at_its_sample_time_in_the_file() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("c.wav");
+        let mut e = CueEngine::new(Patterns::defaults(), RangeCue { far_m: 0.5, ..RangeCue::default() });
+        let mut w = WavCue::create(&p, 8000, 0.0).unwrap();
+        e.range(0.0, Some(3.0)); // beyond far: silence
+        w.render_until(0.5, &mut e).unwrap();
+        e.trigger(0.5, Event::JumpNearer);
+        w.render_until(1.0, &mut e).unwrap();
+        w.finish().unwrap();
+        let mut r = hound::WavReader::open(&p).unwrap();
+        let s: Vec<i16> = r.samples::<i16>().map(|x| x.unwrap()).collect();
+        assert_eq!(s.len(), 8000);
+        let first_loud = s.iter().position(|v| v.abs() > 100).unwrap();
+        assert!((first_loud as i64 - 4000).abs() <= 2, "{first_loud}");
+    }
+}

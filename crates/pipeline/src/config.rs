@@ -1,0 +1,289 @@
+//! The processing configuration: tracker and cues. One TOML file holds it (every default is
+//! printed by `vcane config --print-defaults`); the session header records it as JSON so that a
+//! replay runs exactly the same processing.
+//!
+//! ```toml
+//! [tracker]
+//! model = "auto"            # auto | known-angle | range-only | gamma-free
+//! rule = "confirm"          # confirm | paper
+//! gate = 0.99               # gate probability
+//! noise = "camera"          # camera (Eq 12 of the prototype) | const:SIGMA_M[,REL]
+//! offset_forward_m = 0.13   # sensor ahead of the wrist axis
+//! tremor_deg = 0.3          # range-only: hand tremor allowed
+//!
+//! [cue.range]               # the continuous range cue
+//! near_m = 0.3
+//! far_m = 4.0
+//! gamma = 1.5
+//! intensity = [0.8, 0.15]   # at near_m, at far_m
+//! pulse_hz = [12.0, 2.0]
+//! tone_hz = [1200.0, 200.0]
+//!
+//! [cue.patterns]            # each: a list of [duration_s, intensity 0..1, tone_hz]
+//! jump_nearer = [[0.30, 1.0, 220.0]]
+//! ...
+//! ```
+
+use serde::{Deserialize, Serialize};
+use vcane_core::Sensor;
+use vcane_core::cue::{Pattern, Patterns, RangeCue, Segment};
+use vcane_core::track::{
+    AnyModel, Cusum, DecisionRule, GammaFree, KnownAngle, ObservationNoise, RangeOnly, Tracker, TrackerConfig,
+};
+
+/// Tracker settings.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct TrackerSettings {
+    /// `auto`, `known-angle`, `range-only` or `gamma-free`.
+    pub model: String,
+    /// `confirm` or `paper`.
+    pub rule: String,
+    /// Gate probability.
+    pub gate: f64,
+    /// `camera` or `const:SIGMA_M[,REL]`.
+    pub noise: String,
+    /// Sensor ahead of the wrist axis, metres.
+    pub offset_forward_m: f64,
+    /// Tremor the range-only model allows, degrees.
+    pub tremor_deg: f64,
+}
+
+impl Default for TrackerSettings {
+    fn default() -> Self {
+        TrackerSettings {
+            model: "auto".into(),
+            rule: "confirm".into(),
+            gate: 0.99,
+            noise: "camera".into(),
+            offset_forward_m: 0.13,
+            tremor_deg: 0.3,
+        }
+    }
+}
+
+/// The continuous range cue.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct RangeCueSettings {
+    /// Nearest range of the mapping, metres.
+    pub near_m: f64,
+    /// Farthest, metres.
+    pub far_m: f64,
+    /// Curve shape.
+    pub gamma: f64,
+    /// Intensity at near and far.
+    pub intensity: [f64; 2],
+    /// Pulse rate at near and far, hertz.
+    pub pulse_hz: [f64; 2],
+    /// Tone at near and far, hertz.
+    pub tone_hz: [f64; 2],
+}
+
+impl Default for RangeCueSettings {
+    fn default() -> Self {
+        let d = RangeCue::default();
+        RangeCueSettings {
+            near_m: d.near_m,
+            far_m: d.far_m,
+            gamma: d.gamma,
+            intensity: [d.intensity.0, d.intensity.1],
+            pulse_hz: [d.pulse_hz.0, d.pulse_hz.1],
+            tone_hz: [d.tone_hz.0, d.tone_hz.1],
+        }
+    }
+}
+
+/// Patterns as `[duration_s, intensity, tone_hz]` lists.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct PatternSettings {
+    /// Step up, obstacle.
+    pub jump_nearer: Vec<[f64; 3]>,
+    /// Drop-off.
+    pub jump_farther: Vec<[f64; 3]>,
+    /// Crease.
+    pub crease: Vec<[f64; 3]>,
+    /// No return.
+    pub no_return: Vec<[f64; 3]>,
+    /// Sensor fault.
+    pub fault: Vec<[f64; 3]>,
+}
+
+fn to_list(p: &Pattern) -> Vec<[f64; 3]> {
+    p.segments().iter().map(|s| [s.duration_s, s.intensity, s.tone_hz]).collect()
+}
+
+impl Default for PatternSettings {
+    fn default() -> Self {
+        let d = Patterns::defaults();
+        PatternSettings {
+            jump_nearer: to_list(&d.jump_nearer),
+            jump_farther: to_list(&d.jump_farther),
+            crease: to_list(&d.crease),
+            no_return: to_list(&d.no_return),
+            fault: to_list(&d.fault),
+        }
+    }
+}
+
+/// Cue settings.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, Default)]
+#[serde(deny_unknown_fields, default)]
+pub struct CueSettings {
+    /// The range cue.
+    pub range: RangeCueSettings,
+    /// The patterns.
+    pub patterns: PatternSettings,
+}
+
+/// Everything the processing stage needs.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, Default)]
+#[serde(deny_unknown_fields, default)]
+pub struct Config {
+    /// Tracker.
+    pub tracker: TrackerSettings,
+    /// Cues.
+    pub cue: CueSettings,
+}
+
+impl Config {
+    /// Parse a TOML configuration (errors name the line).
+    pub fn from_toml(text: &str, name: &str) -> Result<Config, String> {
+        let c: Config = toml::from_str(text).map_err(|e| {
+            let line = e.span().map(|s| text[..s.start.min(text.len())].lines().count().max(1));
+            match line {
+                Some(l) => format!("{name}:{l}: {}", e.message().trim()),
+                None => format!("{name}: {}", e.message().trim()),
+            }
+        })?;
+        c.check().map_err(|e| format!("{name}: {e}"))?;
+        Ok(c)
+    }
+
+    /// Every default, as TOML.
+    pub fn defaults_toml() -> String {
+        toml::to_string_pretty(&Config::default()).unwrap_or_default()
+    }
+
+    /// Check values.
+    pub fn check(&self) -> Result<(), String> {
+        self.patterns()?;
+        self.observation_noise()?;
+        let t = &self.tracker;
+        if !(t.gate > 0.5 && t.gate < 1.0) {
+            return Err(format!("tracker.gate {} must be between 0.5 and 1", t.gate));
+        }
+        if !["auto", "known-angle", "range-only", "gamma-free"].contains(&t.model.as_str()) {
+            return Err(format!(
+                "tracker.model {:?}: use auto, known-angle, range-only or gamma-free",
+                t.model
+            ));
+        }
+        if !["confirm", "paper"].contains(&t.rule.as_str()) {
+            return Err(format!("tracker.rule {:?}: use confirm or paper", t.rule));
+        }
+        let r = &self.cue.range;
+        if !(r.near_m > 0.0 && r.far_m > r.near_m && r.gamma > 0.0) {
+            return Err("cue.range: need 0 < near_m < far_m and gamma > 0".into());
+        }
+        Ok(())
+    }
+
+    /// The patterns.
+    pub fn patterns(&self) -> Result<Patterns, String> {
+        let mk = |name: &str, v: &[[f64; 3]]| {
+            let segs: Vec<Segment> =
+                v.iter().map(|s| Segment { duration_s: s[0], intensity: s[1], tone_hz: s[2] }).collect();
+            Pattern::new(&segs).map_err(|e| format!("cue.patterns.{name}: {e}"))
+        };
+        let p = &self.cue.patterns;
+        Ok(Patterns {
+            jump_nearer: mk("jump_nearer", &p.jump_nearer)?,
+            jump_farther: mk("jump_farther", &p.jump_farther)?,
+            crease: mk("crease", &p.crease)?,
+            no_return: mk("no_return", &p.no_return)?,
+            fault: mk("fault", &p.fault)?,
+        })
+    }
+
+    /// The range cue.
+    pub fn range_cue(&self) -> RangeCue {
+        let r = &self.cue.range;
+        RangeCue {
+            near_m: r.near_m,
+            far_m: r.far_m,
+            gamma: r.gamma,
+            intensity: (r.intensity[0], r.intensity[1]),
+            pulse_hz: (r.pulse_hz[0], r.pulse_hz[1]),
+            tone_hz: (r.tone_hz[0], r.tone_hz[1]),
+        }
+    }
+
+    /// The observation noise.
+    pub fn observation_noise(&self) -> Result<ObservationNoise, String> {
+        let n = &self.tracker.noise;
+        if n == "camera" {
+            return Ok(ObservationNoise::eq12(Sensor::PROTOTYPE));
+        }
+        let p = n
+            .strip_prefix("const:")
+            .ok_or(format!("tracker.noise {n:?}: use camera or const:SIGMA_M[,REL]"))?;
+        let v: Vec<f64> = p
+            .split(',')
+            .map(|x| x.trim().parse::<f64>())
+            .collect::<Result<_, _>>()
+            .map_err(|_| format!("tracker.noise {n:?}: not numbers"))?;
+        match v[..] {
+            [s] if s > 0.0 => Ok(ObservationNoise::Constant { sigma_m: s, relative: 0.0 }),
+            [s, r] if s > 0.0 && r >= 0.0 => Ok(ObservationNoise::Constant { sigma_m: s, relative: r }),
+            _ => Err(format!("tracker.noise {n:?}: need SIGMA_M > 0 and REL >= 0")),
+        }
+    }
+
+    /// The tracker, for a source that does (`has_pitch`) or does not give pitch.
+    pub fn tracker(&self, has_pitch: bool) -> Result<Tracker<AnyModel>, String> {
+        let t = &self.tracker;
+        let noise = self.observation_noise()?;
+        let model = match (t.model.as_str(), has_pitch) {
+            ("known-angle", _) | ("auto", true) => {
+                AnyModel::KnownAngle(KnownAngle::new(t.offset_forward_m, 0.0, 0.002, 0.0005))
+            }
+            ("gamma-free", _) => AnyModel::GammaFree(GammaFree::new(t.offset_forward_m, 0.3)),
+            _ => {
+                AnyModel::RangeOnly(RangeOnly::new(t.offset_forward_m, t.tremor_deg.to_radians(), 0.02, 0.01))
+            }
+        };
+        let rule = if t.rule == "paper" { DecisionRule::FirstFailure } else { DecisionRule::Confirm };
+        Ok(Tracker::new(
+            model,
+            TrackerConfig {
+                noise,
+                gate_probability: t.gate,
+                confirm_gate_probability: t.gate.max(0.999),
+                rule,
+                max_gap_samples: 2,
+                cusum: Cusum { drift: 1.0, threshold: 6.0, clip: 4.0 },
+            },
+        ))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn defaults_round_trip_through_toml_and_errors_name_the_line() {
+        let text = Config::defaults_toml();
+        assert!(text.contains("[cue.patterns]") && text.contains("jump_farther"));
+        assert_eq!(Config::from_toml(&text, "c.toml").unwrap(), Config::default());
+        let bad = text.replace("gate = 0.99", "gate = \"high\"");
+        let e = Config::from_toml(&bad, "c.toml").unwrap_err();
+        assert!(e.starts_with("c.toml:") && e.contains("gate") || e.contains("invalid type"), "{e}");
+        let e = Config::from_toml("[cue.patterns]\ncrease = []\n", "c.toml").unwrap_err();
+        assert!(e.contains("cue.patterns.crease"), "{e}");
+        let e = Config::from_toml("[tracker]\nmodel = \"magic\"\n", "c.toml").unwrap_err();
+        assert!(e.contains("tracker.model"), "{e}");
+    }
+}

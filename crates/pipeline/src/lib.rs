@@ -1,0 +1,12 @@
+//! vcane-pipeline: the running device. Sources ([`source`]) feed range samples through the
+//! tracker and the cue engine ([`run`], configured by [`config`]) into sinks ([`sink`]), each
+//! stage on its own thread; sessions are recorded for exact replay.
+#![warn(missing_docs)]
+
+pub mod config;
+pub mod run;
+pub mod sink;
+pub mod source;
+
+pub use config::Config;
+pub use run::{RunOptions, RunReport, process_offline, run};

@@ -1,0 +1,405 @@
+//! The live pipeline: the source on its own thread, tracking and cues on another, each sink on
+//! its own, joined by queues. The queue from the source is bounded: when processing falls behind
+//! a live sensor, the *oldest* samples are dropped (and counted), never the cues. A live sensor
+//! that stops delivering raises the fault cue within `fault_timeout_s`, then the run ends or
+//! waits for it, as asked. Every run can record its inputs and outputs to a session file.
+
+use std::collections::VecDeque;
+use std::path::PathBuf;
+use std::sync::mpsc;
+use std::sync::{Arc, Condvar, Mutex};
+use std::time::{Duration, Instant};
+
+use vcane_core::RangeSample;
+use vcane_core::cue::Event;
+use vcane_core::track::Feature;
+use vcane_io::features::FeatureRecord;
+use vcane_io::session::{Header, Record, SessionWriter};
+
+use crate::config::Config;
+use crate::sink::{Msg, Sink, Timed};
+use crate::source::{Source, Step};
+
+/// Run options.
+#[derive(Clone, Debug)]
+pub struct RunOptions {
+    /// Stop after this long (sample clock), seconds.
+    pub duration_s: Option<f64>,
+    /// A live sensor silent this long is a fault, seconds.
+    pub fault_timeout_s: f64,
+    /// After a fault, wait for the sensor instead of ending.
+    pub wait_for_sensor: bool,
+    /// Record the session here.
+    pub record: Option<PathBuf>,
+    /// The source, as given (for the recording's header).
+    pub source_name: String,
+    /// Capacity of the source queue.
+    pub queue: usize,
+}
+
+impl Default for RunOptions {
+    fn default() -> Self {
+        RunOptions {
+            duration_s: None,
+            fault_timeout_s: 0.2,
+            wait_for_sensor: false,
+            record: None,
+            source_name: String::new(),
+            queue: 64,
+        }
+    }
+}
+
+/// Latency of a stage.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Latency {
+    /// Stage name.
+    pub stage: String,
+    /// Median, seconds.
+    pub median_s: f64,
+    /// 99th percentile, seconds.
+    pub p99_s: f64,
+    /// Items measured.
+    pub n: usize,
+}
+
+/// What a run did.
+#[derive(Clone, Debug, Default)]
+pub struct RunReport {
+    /// Samples processed.
+    pub samples: u64,
+    /// Samples dropped because processing fell behind.
+    pub dropped: u64,
+    /// Features decided.
+    pub features: Vec<Feature>,
+    /// Faults raised.
+    pub faults: Vec<(f64, String)>,
+    /// Per-stage latency.
+    pub latency: Vec<Latency>,
+    /// The source's account.
+    pub source: String,
+    /// The sinks' accounts.
+    pub sinks: Vec<String>,
+    /// Warnings from the source.
+    pub warnings: Vec<String>,
+    /// Why the run ended with an error, if it did.
+    pub error: Option<String>,
+}
+
+/// The bounded queue from the source.
+struct Queue {
+    items: Mutex<(VecDeque<(RangeSample, Instant)>, bool, u64)>, // (items, closed, dropped)
+    cv: Condvar,
+    cap: usize,
+}
+
+impl Queue {
+    fn push(&self, s: RangeSample, drop_oldest: bool) {
+        let mut g = self.items.lock().unwrap_or_else(|e| e.into_inner());
+        while g.0.len() >= self.cap {
+            if drop_oldest {
+                g.0.pop_front();
+                g.2 += 1;
+            } else {
+                g = self.cv.wait(g).unwrap_or_else(|e| e.into_inner());
+            }
+        }
+        g.0.push_back((s, Instant::now()));
+        self.cv.notify_all();
+    }
+    fn close(&self) {
+        self.items.lock().unwrap_or_else(|e| e.into_inner()).1 = true;
+        self.cv.notify_all();
+    }
+    /// An item, `Ok(None)` on timeout, `Err(())` when closed and empty.
+    fn pop(&self, timeout: Duration) -> Result<Option<(RangeSample, Instant)>, ()> {
+        let mut g = self.items.lock().unwrap_or_else(|e| e.into_inner());
+        let deadline = Instant::now() + timeout;
+        loop {
+            if let Some(x) = g.0.pop_front() {
+                self.cv.notify_all();
+                return Ok(Some(x));
+            }
+            if g.1 {
+                return Err(());
+            }
+            let now = Instant::now();
+            if now >= deadline {
+                return Ok(None);
+            }
+            g = self.cv.wait_timeout(g, deadline - now).unwrap_or_else(|e| e.into_inner()).0;
+        }
+    }
+}
+
+fn percentile(v: &mut [f64], q: f64) -> f64 {
+    if v.is_empty() {
+        return 0.0;
+    }
+    v.sort_by(f64::total_cmp);
+    v[((v.len() - 1) as f64 * q).round() as usize]
+}
+
+fn latency(stage: &str, mut v: Vec<f64>) -> Latency {
+    Latency {
+        stage: stage.into(),
+        median_s: percentile(&mut v, 0.5),
+        p99_s: percentile(&mut v, 0.99),
+        n: v.len(),
+    }
+}
+
+fn event_name(e: Event) -> &'static str {
+    vcane_io::actuator::pattern_name(e)
+}
+
+/// The processing stage alone, offline: what `vcane replay` and the tests run. Feeds samples
+/// (and faults, with their sample-clock times) through the tracker and returns the features and
+/// the cue triggers in order.
+pub fn process_offline(
+    config: &Config,
+    has_pitch: bool,
+    inputs: &[Record],
+) -> Result<(Vec<Feature>, Vec<(f64, Event)>), String> {
+    let mut tracker = config.tracker(has_pitch)?;
+    let (mut feats, mut cues) = (Vec::new(), Vec::new());
+    for r in inputs {
+        match r {
+            Record::Sample { t_s, range_m, pitch_rad } => {
+                let s = RangeSample {
+                    t_s: *t_s,
+                    range_m: *range_m,
+                    pitch_rad: if has_pitch { *pitch_rad } else { None },
+                };
+                if let Some(f) = tracker.push(&s).feature {
+                    feats.push(f);
+                    cues.push((f.decided_t_s, Event::of(f.kind)));
+                }
+            }
+            Record::Fault { t_s, .. } => cues.push((*t_s, Event::Fault)),
+            _ => {}
+        }
+    }
+    Ok((feats, cues))
+}
+
+/// Run `source` through the processing into `sinks`.
+pub fn run(
+    mut source: Box<dyn Source>,
+    sinks: Vec<Box<dyn Sink>>,
+    config: &Config,
+    opts: &RunOptions,
+) -> RunReport {
+    let live = source.live();
+    let has_pitch = source.has_pitch();
+    let mut report = RunReport::default();
+    let mut tracker = match config.tracker(has_pitch) {
+        Ok(t) => t,
+        Err(e) => {
+            report.error = Some(e);
+            return report;
+        }
+    };
+    let mut rec = match &opts.record {
+        Some(p) => {
+            let header = Header {
+                vcane_session: vcane_io::session::VERSION,
+                source: opts.source_name.clone(),
+                config: serde_json::to_value(config).unwrap_or_default(),
+            };
+            match SessionWriter::create(p, &header) {
+                Ok(w) => Some(w),
+                Err(e) => {
+                    report.error = Some(e);
+                    return report;
+                }
+            }
+        }
+        None => None,
+    };
+    let queue = Arc::new(Queue {
+        items: Mutex::new((VecDeque::new(), false, 0)),
+        cv: Condvar::new(),
+        cap: opts.queue.max(2),
+    });
+    let stop = Arc::new(std::sync::atomic::AtomicBool::new(false));
+    let (warn_tx, warn_rx) = mpsc::channel::<Result<String, String>>();
+    let source_thread = {
+        let (q, stop) = (queue.clone(), stop.clone());
+        std::thread::spawn(move || {
+            while !stop.load(std::sync::atomic::Ordering::Relaxed) {
+                match source.next() {
+                    Step::Sample(s) => q.push(s, live),
+                    Step::Idle => {}
+                    Step::Warning(w) => {
+                        let _ = warn_tx.send(Ok(w));
+                    }
+                    Step::End => break,
+                    Step::Error(e) => {
+                        let _ = warn_tx.send(Err(e));
+                        break;
+                    }
+                }
+            }
+            q.close();
+            source.report()
+        })
+    };
+    // Sinks, each on its thread.
+    let mut sink_tx = Vec::new();
+    let mut sink_threads = Vec::new();
+    for mut sink in sinks {
+        let (tx, rx) = mpsc::channel::<Timed>();
+        sink_tx.push(tx);
+        sink_threads.push(std::thread::spawn(move || -> (Result<String, String>, Vec<f64>) {
+            let mut lat = Vec::new();
+            loop {
+                match rx.recv_timeout(Duration::from_millis(50)) {
+                    Ok(m) => {
+                        let end = m.msg == Msg::End;
+                        if let Err(e) = sink.handle(&m) {
+                            return (Err(e), lat);
+                        }
+                        lat.push(m.sent.elapsed().as_secs_f64());
+                        if end {
+                            break;
+                        }
+                    }
+                    Err(mpsc::RecvTimeoutError::Timeout) => {
+                        if let Err(e) = sink.idle() {
+                            return (Err(e), lat);
+                        }
+                    }
+                    Err(mpsc::RecvTimeoutError::Disconnected) => break,
+                }
+            }
+            (sink.finish(), lat)
+        }));
+    }
+    let send = |t_s: f64, msg: Msg| {
+        let m = Timed { t_s, sent: Instant::now(), msg };
+        for tx in &sink_tx {
+            let _ = tx.send(m.clone());
+        }
+    };
+    let mut record = |r: Record, report: &mut RunReport| {
+        if let Some(w) = rec.as_mut()
+            && let Err(e) = w.write(&r)
+        {
+            report.error.get_or_insert(e);
+        }
+    };
+    // The processing stage.
+    let mut proc_lat = Vec::new();
+    let mut last_t = 0.0f64;
+    let mut first_t: Option<f64> = None;
+    let mut last_arrival = Instant::now();
+    let mut in_fault = false;
+    loop {
+        while let Ok(w) = warn_rx.try_recv() {
+            match w {
+                Ok(w) => {
+                    eprintln!("warning: {w}");
+                    report.warnings.push(w);
+                }
+                Err(e) => {
+                    eprintln!("error: {e}");
+                    report.error.get_or_insert(e);
+                }
+            }
+        }
+        match queue.pop(Duration::from_millis(20)) {
+            Ok(Some((s, arrived))) => {
+                if in_fault {
+                    in_fault = false;
+                    record(Record::Recovered { t_s: s.t_s }, &mut report);
+                    send(s.t_s, Msg::Recovered);
+                }
+                last_arrival = Instant::now();
+                let t0 = *first_t.get_or_insert(s.t_s);
+                if opts.duration_s.is_some_and(|d| s.t_s - t0 > d) {
+                    break;
+                }
+                record(
+                    Record::Sample { t_s: s.t_s, range_m: s.range_m, pitch_rad: s.pitch_rad },
+                    &mut report,
+                );
+                let sample = RangeSample { pitch_rad: if has_pitch { s.pitch_rad } else { None }, ..s };
+                let step = tracker.push(&sample);
+                send(s.t_s, Msg::Range(s.range_m));
+                if let Some(f) = step.feature {
+                    report.features.push(f);
+                    record(Record::Feature(FeatureRecord::from(&f)), &mut report);
+                    record(
+                        Record::Cue { t_s: s.t_s, event: event_name(Event::of(f.kind)).into() },
+                        &mut report,
+                    );
+                    send(s.t_s, Msg::Feature(f));
+                    send(s.t_s, Msg::Trigger(Event::of(f.kind)));
+                }
+                report.samples += 1;
+                last_t = s.t_s;
+                proc_lat.push(arrived.elapsed().as_secs_f64());
+            }
+            Ok(None) => {
+                if live && !in_fault && last_arrival.elapsed().as_secs_f64() > opts.fault_timeout_s {
+                    in_fault = true;
+                    let t = last_t + last_arrival.elapsed().as_secs_f64();
+                    let msg = format!(
+                        "no data from {} for {:.0} ms",
+                        opts.source_name,
+                        1000.0 * last_arrival.elapsed().as_secs_f64()
+                    );
+                    eprintln!("sensor fault: {msg}");
+                    report.faults.push((t, msg.clone()));
+                    record(Record::Fault { t_s: t, message: msg.clone() }, &mut report);
+                    record(Record::Cue { t_s: t, event: event_name(Event::Fault).into() }, &mut report);
+                    send(t, Msg::Fault(msg));
+                    send(t, Msg::Trigger(Event::Fault));
+                    last_t = t;
+                    if !opts.wait_for_sensor {
+                        break;
+                    }
+                }
+                if live
+                    && let (Some(d), Some(_)) = (opts.duration_s, first_t)
+                    && last_arrival.elapsed().as_secs_f64() > d
+                {
+                    break;
+                }
+            }
+            Err(()) => break,
+        }
+    }
+    stop.store(true, std::sync::atomic::Ordering::Relaxed);
+    // Drain what the source still holds so that it can finish.
+    while let Ok(Some(_)) = queue.pop(Duration::from_millis(1)) {}
+    report.dropped = queue.items.lock().map(|g| g.2).unwrap_or(0);
+    record(Record::End { t_s: last_t, samples: report.samples }, &mut report);
+    send(last_t, Msg::End);
+    drop(sink_tx);
+    report.source = source_thread.join().unwrap_or_else(|_| "source thread panicked".into());
+    while let Ok(w) = warn_rx.try_recv() {
+        if let Err(e) = w {
+            report.error.get_or_insert(e);
+        }
+    }
+    report.latency.push(latency("source queue + tracking + cue decision", proc_lat));
+    for (i, h) in sink_threads.into_iter().enumerate() {
+        match h.join() {
+            Ok((Ok(s), lat)) => {
+                report.latency.push(latency(&format!("sink {i}"), lat));
+                if !s.is_empty() {
+                    report.sinks.push(s);
+                }
+            }
+            Ok((Err(e), _)) => {
+                report.error.get_or_insert(e);
+            }
+            Err(_) => {
+                report.error.get_or_insert("a sink thread panicked".into());
+            }
+        }
+    }
+    report
+}

@@ -1,0 +1,405 @@
+//! Where range samples come from. Every source ends in the same [`RangeSample`] stream; the
+//! tracker and cues never know which one it was.
+//!
+//! `SRC` on the command line: `sim:SCENE` (the simulator, direct range), `csv:FILE` (a
+//! range-profile CSV), `frames:DIR` and `raw:WxH` (camera frames through the ranging pipeline,
+//! with `--calib`), `tfluna:PORT`, `tfmini-s:PORT`, `tfmini-plus:PORT` (serial 1-D lidars),
+//! `replay:FILE` (the inputs of a recorded session).
+
+use std::io::Read;
+use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant};
+
+use vcane_core::RangeSample;
+use vcane_core::exposure::Exposure;
+use vcane_core::image::GrayView;
+use vcane_core::ranging::{RangeWindow, Ranger};
+use vcane_core::spot::SpotConfig;
+use vcane_core::wire::{BenewakeParser, LidarModel};
+use vcane_io::calib::Calibration;
+use vcane_io::frames::{Channel, Frame, FrameError, RawFrames, list_frames, read_frame, read_sequence};
+
+/// What a source gives next.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Step {
+    /// A sample.
+    Sample(RangeSample),
+    /// Nothing yet (a live source waiting for bytes).
+    Idle,
+    /// A problem worth telling, but the source goes on (garbage, a bad frame).
+    Warning(String),
+    /// The source is over.
+    End,
+    /// The source failed (unplugged, unreadable); the message says where.
+    Error(String),
+}
+
+/// A source of range samples.
+pub trait Source: Send {
+    /// The next step; a live source returns [`Step::Idle`] within about 50 ms when no data came.
+    fn next(&mut self) -> Step;
+    /// A live device: it runs in real time, its stalls are faults, and old samples may be
+    /// dropped when processing falls behind. Offline sources are processed completely.
+    fn live(&self) -> bool {
+        false
+    }
+    /// Whether samples carry a pitch.
+    fn has_pitch(&self) -> bool;
+    /// A one-line account at the end (counts of garbage, bad frames, ...).
+    fn report(&self) -> String {
+        String::new()
+    }
+}
+
+/// Samples already in memory (simulator, CSV, replay).
+pub struct VecSource {
+    samples: std::vec::IntoIter<RangeSample>,
+    has_pitch: bool,
+}
+
+impl VecSource {
+    /// A source over `samples`.
+    pub fn new(samples: Vec<RangeSample>, has_pitch: bool) -> Self {
+        VecSource { samples: samples.into_iter(), has_pitch }
+    }
+}
+
+impl Source for VecSource {
+    fn next(&mut self) -> Step {
+        self.samples.next().map_or(Step::End, Step::Sample)
+    }
+    fn has_pitch(&self) -> bool {
+        self.has_pitch
+    }
+}
+
+type FrameIter = Box<dyn Iterator<Item = (String, Result<Frame, FrameError>)> + Send>;
+
+/// Camera frames through the ranging pipeline.
+pub struct FramesSource {
+    frames: FrameIter,
+    times: Option<Vec<f64>>,
+    rate_hz: f64,
+    ranger: Ranger,
+    size: (usize, usize),
+    index: usize,
+    bad: usize,
+    keep_going: bool,
+}
+
+impl FramesSource {
+    /// Frames from a folder (times from its `sequence.json`, else `rate_hz`).
+    pub fn folder(
+        dir: &Path,
+        calib: &Calibration,
+        rate_hz: f64,
+        channel: Channel,
+        keep_going: bool,
+    ) -> Result<Self, String> {
+        let files = list_frames(dir).map_err(|e| e.to_string())?;
+        let times =
+            read_sequence(dir).map_err(|e| e.to_string())?.map(|s| s.frames.iter().map(|f| f.t_s).collect());
+        let it = files.into_iter().map(move |p| (p.display().to_string(), read_frame(&p, channel)));
+        Ok(Self::with(Box::new(it), times, calib, rate_hz, keep_going))
+    }
+
+    /// Raw frames from a reader.
+    pub fn raw(
+        reader: impl Read + Send + 'static,
+        calib: &Calibration,
+        rate_hz: f64,
+        keep_going: bool,
+    ) -> Self {
+        let (w, h) = (calib.image.width, calib.image.height);
+        let it = RawFrames::new(reader, w, h).enumerate().map(|(i, f)| (format!("stdin frame {i}"), f));
+        Self::with(Box::new(it), None, calib, rate_hz, keep_going)
+    }
+
+    fn with(
+        frames: FrameIter,
+        times: Option<Vec<f64>>,
+        calib: &Calibration,
+        rate_hz: f64,
+        keep_going: bool,
+    ) -> Self {
+        let ranger = Ranger::new(
+            SpotConfig::default(),
+            calib.line(),
+            calib.model(),
+            RangeWindow::default(),
+            Exposure { integration_s: 5e-3, gain: 1.0 },
+        );
+        FramesSource {
+            frames,
+            times,
+            rate_hz,
+            ranger,
+            size: (calib.image.width, calib.image.height),
+            index: 0,
+            bad: 0,
+            keep_going,
+        }
+    }
+}
+
+impl Source for FramesSource {
+    fn next(&mut self) -> Step {
+        let Some((name, frame)) = self.frames.next() else { return Step::End };
+        let i = self.index;
+        self.index += 1;
+        let t_s = self.times.as_ref().and_then(|t| t.get(i).copied()).unwrap_or(i as f64 / self.rate_hz);
+        let (w, h) = self.size;
+        let checked = frame.map_err(|e| e.to_string()).and_then(|f| {
+            if (f.width, f.height) == (w, h) {
+                Ok(f)
+            } else {
+                Err(format!("{name}: {}x{} frame, but the calibration is for {w}x{h}", f.width, f.height))
+            }
+        });
+        match checked {
+            Ok(f) => match GrayView::packed(&f.data, w, h) {
+                Ok(view) => {
+                    let r = self.ranger.process(&view);
+                    Step::Sample(RangeSample { t_s, range_m: r.range_m, pitch_rad: None })
+                }
+                Err(e) => Step::Error(format!("{name}: {e}")),
+            },
+            Err(e) if self.keep_going => {
+                self.bad += 1;
+                // Reported, and the sample is a no-return: never a guessed range.
+                let _ = e;
+                Step::Sample(RangeSample::no_return(t_s))
+            }
+            Err(e) => Step::Error(e),
+        }
+    }
+    fn has_pitch(&self) -> bool {
+        false
+    }
+    fn report(&self) -> String {
+        format!("{} frames, {} bad", self.index, self.bad)
+    }
+}
+
+/// A serial 1-D lidar (Benewake 9-byte frames).
+pub struct SerialLidar {
+    path: String,
+    model: LidarModel,
+    port: Option<Box<dyn serialport::SerialPort>>,
+    parser: BenewakeParser,
+    start: Instant,
+    pending: std::collections::VecDeque<RangeSample>,
+    wait: bool,
+    last_open_try: Instant,
+}
+
+/// Open a serial port with an error that says what is wrong.
+pub fn open_port(path: &str, baud: u32) -> Result<Box<dyn serialport::SerialPort>, String> {
+    if !Path::new(path).exists() {
+        return Err(format!("{path}: no such serial port (is the sensor plugged in?)"));
+    }
+    serialport::new(path, baud).timeout(Duration::from_millis(50)).open().map_err(|e| {
+        let what = match e.kind() {
+            serialport::ErrorKind::NoDevice => "device busy or gone",
+            serialport::ErrorKind::Io(std::io::ErrorKind::PermissionDenied) => {
+                "permission denied (add yourself to the dialout group)"
+            }
+            serialport::ErrorKind::Io(std::io::ErrorKind::ResourceBusy) => {
+                "port busy (another program has it open)"
+            }
+            _ => "cannot open",
+        };
+        format!("{path}: {what}: {e}")
+    })
+}
+
+impl SerialLidar {
+    /// Open `path` for `model` at 115200 8N1. With `wait`, a sensor that goes away is waited
+    /// for (the port is reopened); without, its loss ends the source with an error.
+    pub fn open(path: &str, model: LidarModel, wait: bool) -> Result<Self, String> {
+        let port = open_port(path, 115_200)?;
+        Ok(SerialLidar {
+            path: path.to_string(),
+            model,
+            port: Some(port),
+            parser: BenewakeParser::new(model),
+            start: Instant::now(),
+            pending: Default::default(),
+            wait,
+            last_open_try: Instant::now(),
+        })
+    }
+}
+
+impl Source for SerialLidar {
+    fn next(&mut self) -> Step {
+        if let Some(s) = self.pending.pop_front() {
+            return Step::Sample(s);
+        }
+        let Some(port) = self.port.as_mut() else {
+            // Waiting for the sensor to come back.
+            if self.last_open_try.elapsed() > Duration::from_millis(200) {
+                self.last_open_try = Instant::now();
+                if let Ok(p) = open_port(&self.path, 115_200) {
+                    self.port = Some(p);
+                }
+            }
+            std::thread::sleep(Duration::from_millis(50));
+            return Step::Idle;
+        };
+        let mut buf = [0u8; 256];
+        match port.read(&mut buf) {
+            Ok(0) => Step::Idle,
+            Ok(n) => {
+                let t_s = self.start.elapsed().as_secs_f64();
+                let pending = &mut self.pending;
+                self.parser.feed(&buf[..n], |r| {
+                    pending.push_back(RangeSample { t_s, range_m: r.range_m, pitch_rad: None })
+                });
+                self.pending.pop_front().map_or(Step::Idle, Step::Sample)
+            }
+            Err(e) if e.kind() == std::io::ErrorKind::TimedOut => Step::Idle,
+            Err(e) if e.kind() == std::io::ErrorKind::Interrupted => Step::Idle,
+            Err(e) => {
+                self.port = None;
+                if self.wait {
+                    Step::Warning(format!("{}: {e}; waiting for the sensor", self.path))
+                } else {
+                    Step::Error(format!("{}: read failed: {e} (unplugged?)", self.path))
+                }
+            }
+        }
+    }
+    fn live(&self) -> bool {
+        true
+    }
+    fn has_pitch(&self) -> bool {
+        false
+    }
+    fn report(&self) -> String {
+        let s = self.parser.stats();
+        format!(
+            "{} {}: {} frames, {} invalid readings (no return), {} checksum errors, {} garbage bytes skipped",
+            self.model.name(),
+            self.path,
+            s.frames,
+            s.invalid,
+            s.checksum_errors,
+            s.skipped_bytes
+        )
+    }
+}
+
+/// Options that some sources need.
+#[derive(Clone, Debug, Default)]
+pub struct SourceOptions {
+    /// Calibration file for camera sources.
+    pub calib: Option<PathBuf>,
+    /// Frame rate for sources without timestamps, hertz.
+    pub rate_hz: Option<f64>,
+    /// Keep going over bad frames.
+    pub keep_going: bool,
+    /// Wait for an unplugged sensor instead of ending.
+    pub wait_for_sensor: bool,
+}
+
+/// The samples of a simulated hand-held sweep in front of `scene`: three cane-like sweeps at
+/// 20 deg/s, sensor 12 cm ahead of the wrist, tremor, camera noise, 0.4 % spurious returns and
+/// 1 % dropouts, pitch from a slightly drifting gyro.
+pub fn simulated(scene: &str, seed: u64) -> Result<Vec<RangeSample>, String> {
+    use vcane_sim::{
+        Hand, Motion, MotionConfig, NoiseConfig, PitchNoise, RangeNoise, SamplingConfig, Trajectory,
+    };
+    let sc = vcane_sim::library::load(scene).map_err(|e| e.to_string())?;
+    let d = sc.device;
+    let motion = Motion::new(MotionConfig {
+        hand: Hand {
+            wrist_x_m: d.wrist_x_m,
+            wrist_height_m: d.wrist_height_m,
+            offset_forward_m: 0.12,
+            offset_up_m: 0.0,
+            walk_speed_m_s: 0.0,
+        },
+        trajectory: Trajectory::Sweeps { count: 3 },
+        pitch_start_rad: d.pitch_start_deg.to_radians(),
+        pitch_end_rad: d.pitch_end_deg.to_radians(),
+        omega_rad_s: 20f64.to_radians(),
+        speed_variation: 0.15,
+        speed_variation_period_s: 2.0,
+        tremor_rms_rad: 0.2f64.to_radians(),
+        tremor_band_hz: (8.0, 12.0),
+        seed,
+    })?;
+    let noise = NoiseConfig {
+        range: RangeNoise::Camera { sensor: vcane_core::Sensor::PROTOTYPE, sigma_px: 0.25, quantise: false },
+        outlier_rate: 0.004,
+        dropout_rate: 0.01,
+        pitch: PitchNoise { bias_rad_s: 0.1f64.to_radians(), sigma_rad: 0.02f64.to_radians() },
+        seed,
+    };
+    let p = vcane_sim::simulate(&sc, &motion, &SamplingConfig::default(), &noise)?;
+    Ok(p.measured())
+}
+
+/// Build the source named by `spec`.
+pub fn open(spec: &str, opts: &SourceOptions) -> Result<Box<dyn Source>, String> {
+    let (kind, arg) = spec.split_once(':').ok_or(format!(
+        "source {spec:?}: use sim:SCENE, csv:FILE, frames:DIR, raw:WxH, tfluna:PORT, tfmini-s:PORT, tfmini-plus:PORT or replay:FILE"
+    ))?;
+    let calib = || -> Result<Calibration, String> {
+        let p = opts.calib.as_ref().ok_or(format!("source {spec}: camera sources need --calib FILE.json"))?;
+        Calibration::read(p)
+    };
+    let rate = opts.rate_hz.unwrap_or(15.0);
+    Ok(match kind {
+        "sim" => Box::new(VecSource::new(simulated(arg, 1)?, true)),
+        "csv" => {
+            let r = vcane_io::read_profile(Path::new(arg), opts.keep_going).map_err(|e| e.to_string())?;
+            for e in &r.skipped {
+                eprintln!("skipped: {e}");
+            }
+            Box::new(VecSource::new(r.rows.iter().map(|x| x.sample).collect(), r.has_pitch))
+        }
+        "frames" => {
+            Box::new(FramesSource::folder(Path::new(arg), &calib()?, rate, Channel::Luma, opts.keep_going)?)
+        }
+        "raw" => {
+            let c = calib()?;
+            let (w, h) = arg
+                .split_once('x')
+                .and_then(|(w, h)| Some((w.parse::<usize>().ok()?, h.parse::<usize>().ok()?)))
+                .ok_or(format!("source {spec}: expected raw:WIDTHxHEIGHT"))?;
+            if (w, h) != (c.image.width, c.image.height) {
+                return Err(format!(
+                    "source {spec}: the calibration is for {}x{}",
+                    c.image.width, c.image.height
+                ));
+            }
+            Box::new(FramesSource::raw(std::io::stdin(), &c, rate, opts.keep_going))
+        }
+        "tfluna" | "tfmini-s" | "tfmini-plus" => {
+            let model = match kind {
+                "tfluna" => LidarModel::TfLuna,
+                "tfmini-s" => LidarModel::TfMiniS,
+                _ => LidarModel::TfMiniPlus,
+            };
+            Box::new(SerialLidar::open(arg, model, opts.wait_for_sensor)?)
+        }
+        "replay" => {
+            let s = vcane_io::session::read_session(Path::new(arg))?;
+            let samples: Vec<RangeSample> = s
+                .records
+                .iter()
+                .filter_map(|r| match r {
+                    vcane_io::session::Record::Sample { t_s, range_m, pitch_rad } => {
+                        Some(RangeSample { t_s: *t_s, range_m: *range_m, pitch_rad: *pitch_rad })
+                    }
+                    _ => None,
+                })
+                .collect();
+            let pitch = samples.iter().any(|s| s.pitch_rad.is_some());
+            Box::new(VecSource::new(samples, pitch))
+        }
+        _ => return Err(format!("source {spec:?}: unknown kind {kind:?} (unknown sensor model?)")),
+    })
+}

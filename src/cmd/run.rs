@@ -1,0 +1,259 @@
+//! `vcane run`, `vcane replay` and `vcane config`: the running device.
+
+use std::io::Write;
+use std::path::PathBuf;
+
+use anyhow::{Context, Result, bail};
+use clap::Args;
+use vcane_io::session::{Record, read_session};
+use vcane_pipeline::source::SourceOptions;
+use vcane_pipeline::{Config, RunOptions, RunReport};
+
+/// Run the device: a source of range samples through tracking and cues into one or more sinks,
+/// each stage on its own thread. On exit, prints per-stage latency (median, 99th percentile) and
+/// drop counts.
+///
+/// SRC: `sim:SCENE`, `frames:DIR` or `raw:WxH` (with `--calib`), `csv:FILE`, `tfluna:PORT`,
+/// `tfmini-s:PORT`, `tfmini-plus:PORT` (serial 1-D lidars, e.g. /dev/ttyUSB0), `replay:FILE`.
+/// SINK: `wav:FILE`, `audio`, `serial:PORT` (vibration board), `terminal`, `none`.
+#[derive(Args)]
+pub struct RunArgs {
+    /// The source.
+    #[arg(long, value_name = "SRC")]
+    source: String,
+    /// A cue sink (repeat for several).
+    #[arg(long = "cue", value_name = "SINK", default_value = "terminal")]
+    cues: Vec<String>,
+    /// Record inputs and outputs to this session file (JSON Lines) for `vcane replay`.
+    #[arg(long, value_name = "FILE")]
+    record: Option<PathBuf>,
+    /// Write detected features here (JSON Lines).
+    #[arg(long, value_name = "FILE.jsonl")]
+    features: Option<PathBuf>,
+    /// Stop after this many seconds.
+    #[arg(long, value_name = "S")]
+    duration_s: Option<f64>,
+    /// Processing configuration (TOML; see `vcane config --print-defaults`).
+    #[arg(long, value_name = "FILE.toml")]
+    config: Option<PathBuf>,
+    /// Calibration for camera sources.
+    #[arg(long, value_name = "FILE.json")]
+    calib: Option<PathBuf>,
+    /// Frame rate of camera sources without timestamps, hertz.
+    #[arg(long, value_name = "HZ")]
+    rate_hz: Option<f64>,
+    /// A live sensor silent this long raises the fault cue, milliseconds.
+    #[arg(long, default_value_t = 200, value_name = "MS")]
+    fault_timeout_ms: u64,
+    /// After a sensor fault, wait for it to come back instead of ending the run.
+    #[arg(long)]
+    wait_for_sensor: bool,
+    /// Keep going over bad frames or rows.
+    #[arg(long)]
+    keep_going: bool,
+}
+
+/// Load the configuration file, or the defaults.
+pub fn load_config(path: Option<&PathBuf>) -> Result<Config> {
+    match path {
+        Some(p) => {
+            let text = std::fs::read_to_string(p).with_context(|| format!("cannot read {}", p.display()))?;
+            Config::from_toml(&text, &p.display().to_string()).map_err(anyhow::Error::msg)
+        }
+        None => Ok(Config::default()),
+    }
+}
+
+fn print_report(r: &RunReport) {
+    eprintln!(
+        "{} samples processed, {} dropped (processing behind), {} features, {} faults",
+        r.samples,
+        r.dropped,
+        r.features.len(),
+        r.faults.len()
+    );
+    if !r.source.is_empty() {
+        eprintln!("  source: {}", r.source);
+    }
+    for s in &r.sinks {
+        eprintln!("  {s}");
+    }
+    for l in &r.latency {
+        if l.n > 0 {
+            eprintln!(
+                "  latency {}: median {:.3} ms, p99 {:.3} ms ({} items)",
+                l.stage,
+                l.median_s * 1e3,
+                l.p99_s * 1e3,
+                l.n
+            );
+        }
+    }
+}
+
+fn write_features(path: &PathBuf, r: &RunReport) -> Result<()> {
+    vcane_io::atomic::write_atomic_with(path, |w| vcane_io::features::write_features(w, &r.features))
+        .with_context(|| format!("cannot write {}", path.display()))
+}
+
+pub fn run(a: RunArgs) -> Result<()> {
+    let config = load_config(a.config.as_ref())?;
+    let opts = SourceOptions {
+        calib: a.calib.clone(),
+        rate_hz: a.rate_hz,
+        keep_going: a.keep_going,
+        wait_for_sensor: a.wait_for_sensor,
+    };
+    let source = vcane_pipeline::source::open(&a.source, &opts).map_err(anyhow::Error::msg)?;
+    let patterns = config.patterns().map_err(anyhow::Error::msg)?;
+    let mut sinks = Vec::new();
+    for c in &a.cues {
+        sinks.push(vcane_pipeline::sink::open(c, patterns, config.range_cue()).map_err(anyhow::Error::msg)?);
+    }
+    if let Some(d) = a.duration_s
+        && !(d > 0.0)
+    {
+        bail!("--duration-s must be positive");
+    }
+    let ro = RunOptions {
+        duration_s: a.duration_s,
+        fault_timeout_s: a.fault_timeout_ms as f64 / 1000.0,
+        wait_for_sensor: a.wait_for_sensor,
+        record: a.record.clone(),
+        source_name: a.source.clone(),
+        queue: 64,
+    };
+    let report = vcane_pipeline::run(source, sinks, &config, &ro);
+    if let Some(p) = &a.features {
+        write_features(p, &report)?;
+    }
+    print_report(&report);
+    if let Some(e) = &report.error {
+        bail!("{e}");
+    }
+    if !report.faults.is_empty() && !a.wait_for_sensor {
+        bail!("sensor fault: {} (use --wait-for-sensor to wait for it)", report.faults[0].1);
+    }
+    Ok(())
+}
+
+/// Replay a recorded session: feed its recorded inputs through the recorded configuration and
+/// check that the same features and the same cue triggers come out (exit status 1 if not).
+/// Cue sinks render the replayed cue track.
+#[derive(Args)]
+pub struct ReplayArgs {
+    /// The session file.
+    session: PathBuf,
+    /// A cue sink (repeat for several), e.g. `wav:replay.wav`.
+    #[arg(long = "cue", value_name = "SINK")]
+    cues: Vec<String>,
+    /// Write the replayed features here (JSON Lines).
+    #[arg(long, value_name = "FILE.jsonl")]
+    features: Option<PathBuf>,
+}
+
+pub fn replay(a: ReplayArgs) -> Result<()> {
+    let s = read_session(&a.session).map_err(anyhow::Error::msg)?;
+    if s.truncated {
+        eprintln!("{}: cut short; replaying up to its last complete record", a.session.display());
+    }
+    let config: Config = serde_json::from_value(s.header.config.clone())
+        .with_context(|| format!("{}: the header's config", a.session.display()))?;
+    config.check().map_err(anyhow::Error::msg)?;
+    let has_pitch = s.records.iter().any(|r| matches!(r, Record::Sample { pitch_rad: Some(_), .. }));
+    let (feats, cues) =
+        vcane_pipeline::process_offline(&config, has_pitch, &s.records).map_err(anyhow::Error::msg)?;
+    let rec_feats: Vec<_> = s
+        .records
+        .iter()
+        .filter_map(|r| if let Record::Feature(f) = r { f.to_feature() } else { None })
+        .collect();
+    let rec_cues: Vec<(f64, String)> = s
+        .records
+        .iter()
+        .filter_map(|r| if let Record::Cue { t_s, event } = r { Some((*t_s, event.clone())) } else { None })
+        .collect();
+    let got_cues: Vec<(f64, String)> =
+        cues.iter().map(|(t, e)| (*t, vcane_io::actuator::pattern_name(*e).to_string())).collect();
+    // Render the replay into the sinks.
+    if !a.cues.is_empty() {
+        let samples: Vec<_> = s
+            .records
+            .iter()
+            .filter_map(|r| {
+                if let Record::Sample { t_s, range_m, pitch_rad } = r {
+                    Some(vcane_core::RangeSample { t_s: *t_s, range_m: *range_m, pitch_rad: *pitch_rad })
+                } else {
+                    None
+                }
+            })
+            .collect();
+        let patterns = config.patterns().map_err(anyhow::Error::msg)?;
+        let mut sinks = Vec::new();
+        for c in &a.cues {
+            sinks.push(
+                vcane_pipeline::sink::open(c, patterns, config.range_cue()).map_err(anyhow::Error::msg)?,
+            );
+        }
+        let src = Box::new(vcane_pipeline::source::VecSource::new(samples, has_pitch));
+        let r = vcane_pipeline::run(
+            src,
+            sinks,
+            &config,
+            &RunOptions { source_name: s.header.source.clone(), ..Default::default() },
+        );
+        for l in &r.sinks {
+            eprintln!("  {l}");
+        }
+    }
+    if let Some(p) = &a.features {
+        vcane_io::atomic::write_atomic_with(p, |w| vcane_io::features::write_features(w, &feats))?;
+    }
+    let same_features = feats.len() == rec_feats.len() && feats.iter().zip(&rec_feats).all(|(a, b)| a == b);
+    let same_cues = got_cues.len() == rec_cues.len()
+        && got_cues.iter().zip(&rec_cues).all(|(a, b)| (a.0 - b.0).abs() < 1e-9 && a.1 == b.1);
+    let samples = s.records.iter().filter(|r| matches!(r, Record::Sample { .. })).count();
+    println!(
+        "{}: {} samples from {}; {} features ({} recorded), {} cue triggers ({} recorded)",
+        a.session.display(),
+        samples,
+        s.header.source,
+        feats.len(),
+        rec_feats.len(),
+        got_cues.len(),
+        rec_cues.len()
+    );
+    if same_features && same_cues {
+        println!("reproduced exactly");
+        Ok(())
+    } else {
+        let mut out = std::io::stdout().lock();
+        let _ = writeln!(out, "replay differs from the recording");
+        bail!("replay differs from the recording")
+    }
+}
+
+/// Print the processing configuration (tracker, cue mapping and patterns) with every default
+/// written out, as TOML for `--config`.
+#[derive(Args)]
+pub struct ConfigArgs {
+    /// Print every default.
+    #[arg(long)]
+    print_defaults: bool,
+    /// Check a configuration file instead.
+    #[arg(long, value_name = "FILE.toml")]
+    check: Option<PathBuf>,
+}
+
+pub fn config(a: ConfigArgs) -> Result<()> {
+    if let Some(p) = &a.check {
+        load_config(Some(p))?;
+        println!("{}: ok", p.display());
+        return Ok(());
+    }
+    if a.print_defaults {
+        print!("{}", Config::defaults_toml());
+        return Ok(());
+    }
+    bail!("use --print-defaults or --check FILE.toml")
+}
