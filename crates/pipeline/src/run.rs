@@ -86,9 +86,17 @@ pub struct RunReport {
     pub error: Option<String>,
 }
 
+/// The queue's contents: samples with their arrival, whether the source is done, and how many
+/// samples were dropped.
+struct QueueState {
+    items: VecDeque<(RangeSample, Instant)>,
+    closed: bool,
+    dropped: u64,
+}
+
 /// The bounded queue from the source.
 struct Queue {
-    items: Mutex<(VecDeque<(RangeSample, Instant)>, bool, u64)>, // (items, closed, dropped)
+    items: Mutex<QueueState>,
     cv: Condvar,
     cap: usize,
 }
@@ -96,19 +104,19 @@ struct Queue {
 impl Queue {
     fn push(&self, s: RangeSample, drop_oldest: bool) {
         let mut g = self.items.lock().unwrap_or_else(|e| e.into_inner());
-        while g.0.len() >= self.cap {
+        while g.items.len() >= self.cap {
             if drop_oldest {
-                g.0.pop_front();
-                g.2 += 1;
+                g.items.pop_front();
+                g.dropped += 1;
             } else {
                 g = self.cv.wait(g).unwrap_or_else(|e| e.into_inner());
             }
         }
-        g.0.push_back((s, Instant::now()));
+        g.items.push_back((s, Instant::now()));
         self.cv.notify_all();
     }
     fn close(&self) {
-        self.items.lock().unwrap_or_else(|e| e.into_inner()).1 = true;
+        self.items.lock().unwrap_or_else(|e| e.into_inner()).closed = true;
         self.cv.notify_all();
     }
     /// An item, `Ok(None)` on timeout, `Err(())` when closed and empty.
@@ -116,11 +124,11 @@ impl Queue {
         let mut g = self.items.lock().unwrap_or_else(|e| e.into_inner());
         let deadline = Instant::now() + timeout;
         loop {
-            if let Some(x) = g.0.pop_front() {
+            if let Some(x) = g.items.pop_front() {
                 self.cv.notify_all();
                 return Ok(Some(x));
             }
-            if g.1 {
+            if g.closed {
                 return Err(());
             }
             let now = Instant::now();
@@ -153,14 +161,13 @@ fn event_name(e: Event) -> &'static str {
     vcane_io::actuator::pattern_name(e)
 }
 
+/// Features and cue triggers `(time, event)` of an offline run.
+pub type Outputs = (Vec<Feature>, Vec<(f64, Event)>);
+
 /// The processing stage alone, offline: what `vcane replay` and the tests run. Feeds samples
 /// (and faults, with their sample-clock times) through the tracker and returns the features and
 /// the cue triggers in order.
-pub fn process_offline(
-    config: &Config,
-    has_pitch: bool,
-    inputs: &[Record],
-) -> Result<(Vec<Feature>, Vec<(f64, Event)>), String> {
+pub fn process_offline(config: &Config, has_pitch: bool, inputs: &[Record]) -> Result<Outputs, String> {
     let mut tracker = config.tracker(has_pitch)?;
     let (mut feats, mut cues) = (Vec::new(), Vec::new());
     for r in inputs {
@@ -374,7 +381,7 @@ pub fn run(
     stop.store(true, std::sync::atomic::Ordering::Relaxed);
     // Drain what the source still holds so that it can finish.
     while let Ok(Some(_)) = queue.pop(Duration::from_millis(1)) {}
-    report.dropped = queue.items.lock().map(|g| g.2).unwrap_or(0);
+    report.dropped = queue.items.lock().map(|g| g.dropped).unwrap_or(0);
     record(Record::End { t_s: last_t, samples: report.samples }, &mut report);
     send(last_t, Msg::End);
     drop(sink_tx);
