@@ -225,7 +225,7 @@ pub fn run(
         None => None,
     };
     let queue = Arc::new(Queue {
-        items: Mutex::new((VecDeque::new(), false, 0)),
+        items: Mutex::new(QueueState { items: VecDeque::new(), closed: false, dropped: 0 }),
         cv: Condvar::new(),
         cap: opts.queue.max(2),
     });
