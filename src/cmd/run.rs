@@ -91,7 +91,7 @@ fn print_report(r: &RunReport) {
     }
 }
 
-fn write_features(path: &PathBuf, r: &RunReport) -> Result<()> {
+fn write_features(path: &std::path::Path, r: &RunReport) -> Result<()> {
     vcane_io::atomic::write_atomic_with(path, |w| vcane_io::features::write_features(w, &r.features))
         .with_context(|| format!("cannot write {}", path.display()))
 }
