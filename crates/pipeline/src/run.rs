@@ -349,7 +349,9 @@ pub fn run(
                 proc_lat.push(arrived.elapsed().as_secs_f64());
             }
             Ok(None) => {
-                if live && !in_fault && last_arrival.elapsed().as_secs_f64() > opts.fault_timeout_s {
+                // Before the first sample a sensor gets a second to start delivering.
+                let limit = if first_t.is_some() { opts.fault_timeout_s } else { opts.fault_timeout_s.max(1.0) };
+                if live && !in_fault && last_arrival.elapsed().as_secs_f64() > limit {
                     in_fault = true;
                     let t = last_t + last_arrival.elapsed().as_secs_f64();
                     let msg = format!(

@@ -1,0 +1,99 @@
+//! `vcane run` on a serial TF-Luna, through a real pseudo-terminal pair: the test writes frames
+//! (with garbage, bad checksums, invalid readings, then a stall) to one end, and vcane opens the
+//! other end by its path exactly as it would open /dev/ttyUSB0.
+
+use std::io::Write;
+use std::process::{Command, Stdio};
+use std::time::{Duration, Instant};
+
+use serialport::{SerialPort, TTYPort};
+use vcane_core::wire::encode;
+
+const T25: u16 = (25 + 256) * 8;
+
+#[test]
+fn tfluna_over_a_pty_garbage_invalid_readings_and_a_stall() {
+    let (mut master, slave) = TTYPort::pair().expect("a pty pair");
+    let path = slave.name().expect("the slave has a path");
+    let dir = tempfile::tempdir().unwrap();
+    let rec = dir.path().join("s.jsonl");
+    let feats = dir.path().join("f.jsonl");
+    let wav = dir.path().join("c.wav");
+    let mut child = Command::new(env!("CARGO_BIN_EXE_vcane"))
+        .args([
+            "run",
+            "--source",
+            &format!("tfluna:{path}"),
+            "--cue",
+            &format!("wav:{}", wav.display()),
+            "--cue",
+            "none",
+            "--record",
+            rec.to_str().unwrap(),
+            "--features",
+            feats.to_str().unwrap(),
+        ])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(Duration::from_millis(150)); // let it open the port
+    // 100 Hz: a wall at 1.5 m, a step nearer to 0.9 m, garbage, bad checksums, weak readings.
+    let start = Instant::now();
+    for i in 0..120u32 {
+        let d = if i < 60 { 150 } else { 90 };
+        let strength = if i % 25 == 7 { 50 } else { 800 }; // invalid: strength < 100
+        let mut f = encode(d, strength, T25);
+        if i % 30 == 11 {
+            f[8] = f[8].wrapping_add(3); // bad checksum
+        }
+        if i % 20 == 5 {
+            master.write_all(&[0x12, 0x59, 0x00, 0xff]).unwrap(); // garbage
+        }
+        master.write_all(&f).unwrap();
+        master.flush().unwrap();
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    let stall_at = Instant::now();
+    // Now stall: the sensor stops delivering. vcane must raise the fault and end.
+    let out = loop {
+        if let Some(_status) = child.try_wait().unwrap() {
+            break child.wait_with_output().unwrap();
+        }
+        assert!(stall_at.elapsed() < Duration::from_secs(5), "vcane did not notice the stall");
+        std::thread::sleep(Duration::from_millis(10));
+    };
+    let fault_after = stall_at.elapsed();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success(), "a fault without --wait-for-sensor ends with an error");
+    assert!(err.contains("sensor fault") && err.contains(&path), "{err}");
+    assert!(fault_after < Duration::from_millis(200 + 400), "fault after {fault_after:?} (allowing process exit)");
+    assert!(err.contains("checksum errors") && err.contains("invalid readings"), "{err}");
+    // The recording holds the samples, the invalid readings as no-returns, and the fault.
+    let text = std::fs::read_to_string(&rec).unwrap();
+    let samples = text.lines().filter(|l| l.contains("\"rec\":\"sample\"")).count();
+    let nulls = text.lines().filter(|l| l.contains("\"rec\":\"sample\"") && l.contains("\"range_m\":null")).count();
+    assert!(samples >= 100, "{samples} samples");
+    assert!(nulls >= 3, "invalid readings become no-return samples: {nulls}");
+    assert!(text.contains("\"rec\":\"fault\""));
+    assert!(!text.lines().any(|l| l.contains("\"range_m\":0.5") || l.contains("\"range_m\":0.0")), "no invented ranges");
+    // The step nearer was found.
+    let f = std::fs::read_to_string(&feats).unwrap();
+    assert!(f.contains("jump_nearer"), "{f}");
+    assert!(wav.exists());
+    let _ = start;
+}
+
+#[test]
+fn unknown_ports_and_models_are_clear_errors() {
+    let out = Command::new(env!("CARGO_BIN_EXE_vcane"))
+        .args(["run", "--source", "tfluna:/dev/does-not-exist", "--cue", "none"])
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("/dev/does-not-exist") && err.contains("no such serial port"), "{err}");
+    let out = Command::new(env!("CARGO_BIN_EXE_vcane")).args(["run", "--source", "lidar9000:/dev/x"]).output().unwrap();
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("unknown kind"));
+}
