@@ -67,16 +67,23 @@ fn tfluna_over_a_pty_garbage_invalid_readings_and_a_stall() {
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(!out.status.success(), "a fault without --wait-for-sensor ends with an error");
     assert!(err.contains("sensor fault") && err.contains(&path), "{err}");
-    assert!(fault_after < Duration::from_millis(200 + 400), "fault after {fault_after:?} (allowing process exit)");
+    assert!(
+        fault_after < Duration::from_millis(200 + 400),
+        "fault after {fault_after:?} (allowing process exit)"
+    );
     assert!(err.contains("checksum errors") && err.contains("invalid readings"), "{err}");
     // The recording holds the samples, the invalid readings as no-returns, and the fault.
     let text = std::fs::read_to_string(&rec).unwrap();
     let samples = text.lines().filter(|l| l.contains("\"rec\":\"sample\"")).count();
-    let nulls = text.lines().filter(|l| l.contains("\"rec\":\"sample\"") && l.contains("\"range_m\":null")).count();
+    let nulls =
+        text.lines().filter(|l| l.contains("\"rec\":\"sample\"") && l.contains("\"range_m\":null")).count();
     assert!(samples >= 100, "{samples} samples");
     assert!(nulls >= 3, "invalid readings become no-return samples: {nulls}");
     assert!(text.contains("\"rec\":\"fault\""));
-    assert!(!text.lines().any(|l| l.contains("\"range_m\":0.5") || l.contains("\"range_m\":0.0")), "no invented ranges");
+    assert!(
+        !text.lines().any(|l| l.contains("\"range_m\":0.5") || l.contains("\"range_m\":0.0")),
+        "no invented ranges"
+    );
     // The step nearer was found.
     let f = std::fs::read_to_string(&feats).unwrap();
     assert!(f.contains("jump_nearer"), "{f}");
@@ -93,7 +100,10 @@ fn unknown_ports_and_models_are_clear_errors() {
     assert!(!out.status.success());
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("/dev/does-not-exist") && err.contains("no such serial port"), "{err}");
-    let out = Command::new(env!("CARGO_BIN_EXE_vcane")).args(["run", "--source", "lidar9000:/dev/x"]).output().unwrap();
+    let out = Command::new(env!("CARGO_BIN_EXE_vcane"))
+        .args(["run", "--source", "lidar9000:/dev/x"])
+        .output()
+        .unwrap();
     assert!(!out.status.success());
     assert!(String::from_utf8_lossy(&out.stderr).contains("unknown kind"));
 }

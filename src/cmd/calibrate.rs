@@ -4,12 +4,9 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result, bail};
 use clap::Args;
-use vcane_core::RangeModel;
 use vcane_core::image::GrayView;
-use vcane_core::spot::calib::{fit_epipolar_line, fit_range_model};
-use vcane_core::spot::{SpotConfig, SpotDetector};
-use vcane_io::calib::{Calibration, ImageSize, LineJson};
 use vcane_io::frames::{list_frames, read_frame};
+use vcane_pipeline::calibration::Calibrator;
 
 use crate::args::SensorArgs;
 use crate::cmd::range::ChannelArg;
@@ -64,63 +61,41 @@ pub fn run(a: CalibrateArgs) -> Result<()> {
     let sensor = a.sensor.sensor();
     sensor.validate().map_err(|e| anyhow::anyhow!("impossible sensor: {e}"))?;
     let files = list_frames(&a.frames)?;
-    let mut det = SpotDetector::new(SpotConfig::default());
-    let mut pts = Vec::new();
-    let mut size: Option<(usize, usize)> = None;
-    for f in &files {
-        let fr = read_frame(f, a.channel.into())?;
-        match size {
-            None => size = Some((fr.width, fr.height)),
-            Some(s) if s != (fr.width, fr.height) => {
-                bail!(
-                    "{}: {}x{} differs from the first frame's {}x{}",
-                    f.display(),
-                    fr.width,
-                    fr.height,
-                    s.0,
-                    s.1
-                )
-            }
-            _ => {}
-        }
-        let view = GrayView::packed(&fr.data, fr.width, fr.height)?;
-        if let Some(d) = det.detect_anywhere(&view) {
-            pts.push((d.x_px, d.y_px));
+    let known = match &a.distances {
+        Some(p) => read_distances(p)?,
+        None => Vec::new(),
+    };
+    for (f, _) in &known {
+        if !a.frames.join(f).exists() {
+            bail!(
+                "{}: frame {f} is not in {}",
+                a.distances.as_ref().map_or(String::new(), |p| p.display().to_string()),
+                a.frames.display()
+            );
         }
     }
-    let (w, h) = size.unwrap_or((0, 0));
-    let cx = (w as f64 - 1.0) / 2.0;
-    let fit = fit_epipolar_line(&pts, a.tolerance_px, cx).map_err(|e| {
-        anyhow::anyhow!("epipolar line from {} detections in {} frames: {e}", pts.len(), files.len())
-    })?;
+    let mut cal = Calibrator::new();
+    for f in &files {
+        let fr = read_frame(f, a.channel.into())?;
+        let view = GrayView::packed(&fr.data, fr.width, fr.height)?;
+        let name = f.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+        let r = known.iter().find(|(k, _)| *k == name).map(|(_, r)| *r);
+        cal.add(&view, r).map_err(|e| anyhow::anyhow!("{}: {e}", f.display()))?;
+    }
+    let (calib, fit, rfit) = cal.finish(sensor, a.tolerance_px).map_err(anyhow::Error::msg)?;
     println!(
-        "epipolar line: y = {:.2} + {:.5} (x - {cx:.1}); {} of {} detections are inliers ({} frames); RMS {:.3} px, max {:.3} px",
+        "epipolar line: y = {:.2} + {:.5} (x - {:.1}); {} inliers ({} frames); RMS {:.3} px, max {:.3} px",
         fit.line.y_at_cx,
         fit.line.slope,
+        fit.line.cx,
         fit.inliers,
-        pts.len(),
         files.len(),
         fit.rms_px,
         fit.max_px
     );
-    let mut model = RangeModel::nominal(sensor);
-    let mut fitted = None;
-    if let Some(dpath) = &a.distances {
-        let rows = read_distances(dpath)?;
-        let mut known = Vec::new();
-        for (file, r) in &rows {
-            let p = a.frames.join(file);
-            let fr = read_frame(&p, a.channel.into())?;
-            let view = GrayView::packed(&fr.data, fr.width, fr.height)?;
-            det.reset();
-            match det.detect(&view, &fit.line).detection {
-                Some(d) => known.push((d.spot_px, *r)),
-                None => eprintln!("warning: {}: no return found; left out", p.display()),
-            }
-        }
-        let rf = fit_range_model(&known, sensor).map_err(|e| anyhow::anyhow!("range model: {e}"))?;
-        println!(
-            "range model from {} frames: B = {:.2} mm, beta = {:.3} deg, f = {:.3} mm, offset {:.2} px; RMS {:.3} px, {:.3}% of range",
+    match rfit {
+        Some(rf) => println!(
+            "range model from {} distances: B = {:.2} mm, beta = {:.3} deg, f = {:.3} mm, offset {:.2} px; RMS {:.3} px, {:.3}% of range",
             rf.points,
             rf.model.sensor.baseline_m * 1e3,
             rf.model.sensor.vergence_rad.to_degrees(),
@@ -128,26 +103,11 @@ pub fn run(a: CalibrateArgs) -> Result<()> {
             rf.model.offset_px,
             rf.rms_px,
             100.0 * rf.rms_rel_range
-        );
-        model = rf.model;
-        fitted = Some(rf.rms_px);
-    } else {
-        println!("range model: the nominal design (give --distances to refine it)");
+        ),
+        None => println!("range model: the nominal design (give --distances to refine it)"),
     }
-    let cal = Calibration::new(
-        ImageSize { width: w, height: h },
-        LineJson {
-            cx,
-            y_at_cx: fit.line.y_at_cx,
-            slope: fit.line.slope,
-            inliers: fit.inliers,
-            rms_px: fit.rms_px,
-        },
-        model,
-        fitted.is_some(),
-        fitted,
-    );
-    vcane_io::write_json_atomic(&a.out, &cal).with_context(|| format!("cannot write {}", a.out.display()))?;
+    vcane_io::write_json_atomic(&a.out, &calib)
+        .with_context(|| format!("cannot write {}", a.out.display()))?;
     println!("wrote {}", a.out.display());
     Ok(())
 }

@@ -1,91 +1,247 @@
-//! `vcane demo`: the README's main command. For now: a simulated upward pivot in front of the
-//! built-in curb scene, written out as a profile CSV, ground truth and a plot.
+//! `vcane demo`: the README's main command. A simulated walk up to a curb and then a staircase,
+//! through the whole chain of the device: camera frames -> ranges -> features -> cues.
 
 use std::path::PathBuf;
+use std::sync::{Arc, Mutex};
 
 use anyhow::{Context, Result};
-use clap::{Args, Parser};
+use clap::Args;
+use vcane_core::Sensor;
+use vcane_core::image::GrayView;
+use vcane_pipeline::calibration::Calibrator;
+use vcane_pipeline::source::SimCamera;
+use vcane_pipeline::{Config, RunOptions};
+use vcane_sim::camera::Device;
+use vcane_sim::sequence::{SequenceConfig, render_walls, true_line};
+use vcane_sim::{
+    Hand, Motion, MotionConfig, NoiseConfig, PitchNoise, SamplingConfig, Trajectory, TransitionKind,
+};
 
-use crate::args::SimArgs;
-
-/// Run the demonstration on built-in simulated data: a hand-held device pivoted upward in front
-/// of a curb (sensor 12 cm ahead of the wrist, slight tremor, camera noise of a quarter pixel at
-/// 15 Hz). Writes `profile.csv`, `truth.json` and `profile.svg` into the output folder and prints
-/// a summary.
+/// Run the demonstration on built-in simulated data: a person walks towards a 15 cm curb and,
+/// beyond it, five steps up, sweeping a hand-held device (sensor 12 cm ahead of the wrist, hand
+/// tremor, a slightly drifting gyro) like a cane. The simulated device is assembled with a small
+/// misalignment; it first calibrates itself on a wall at known distances, then every camera
+/// frame of the walk goes through spot detection, light compensation and ranging, the range
+/// profile through the known-angle tracker, and the features become cues.
+///
+/// Writes into `--out`: `cues.wav` (the cue track), `profile.svg` (ranges, features, truth),
+/// `session.jsonl` (the recording `vcane replay` reproduces), `features.jsonl`, `calib.json`;
+/// prints what was detected against the truth and how long each stage took.
 #[derive(Args)]
 pub struct DemoArgs {
     /// Output folder (created if needed).
     #[arg(long, default_value = "vcane-demo", value_name = "DIR")]
     out: PathBuf,
-    /// Seed of the simulated run.
+    /// Seed of the simulated walk.
     #[arg(long, default_value_t = 1)]
     seed: u64,
 }
 
-#[derive(Parser)]
-struct Wrap {
-    #[command(flatten)]
-    sim: SimArgs,
+fn ms(v: &mut [f64], q: f64) -> f64 {
+    if v.is_empty() {
+        return 0.0;
+    }
+    v.sort_by(f64::total_cmp);
+    1e3 * v[((v.len() - 1) as f64 * q).round() as usize]
 }
 
 pub fn run(a: DemoArgs) -> Result<()> {
+    let t_start = std::time::Instant::now();
     std::fs::create_dir_all(&a.out).with_context(|| format!("cannot create {}", a.out.display()))?;
-    let seed = a.seed.to_string();
-    let sim = Wrap::try_parse_from([
-        "demo",
-        "--scene",
-        "curb-up",
-        "--omega-deg-s",
-        "20",
-        "--offset-forward-m",
-        "0.12",
-        "--tremor-deg",
-        "0.2",
-        "--speed-variation",
-        "0.1",
-        "--noise",
-        "camera:0.25",
-        "--seed",
-        &seed,
-    ])?
-    .sim;
-    let setup = sim.setup()?;
-    let profile = vcane_sim::simulate(&setup.scene, &setup.motion, &setup.sampling, &setup.noise)
-        .map_err(anyhow::Error::msg)?;
-    let (csv, truth, plot) = (a.out.join("profile.csv"), a.out.join("truth.json"), a.out.join("profile.svg"));
-    super::profile::write_outputs(
-        &profile,
-        &setup.scene.name,
-        setup.sampling.rate_hz,
-        &csv,
-        true,
-        Some(&truth),
-        Some(&plot),
-    )?;
-    let returns = profile.samples.iter().filter(|s| s.measured.range_m.is_some()).count();
-    println!("vcane demo: {} ({})", setup.scene.name, setup.scene.description);
+    let scene = vcane_sim::library::builtin("walk-curb-stairs")?;
+    println!("vcane demo: {}", scene.description);
+    // The device and its self-calibration.
+    let device = Device::misaligned(Sensor::PROTOTYPE, 7);
+    let line = true_line(&device);
+    let band = {
+        let y = line.y_at(line.cx).round() as usize;
+        Some((y.saturating_sub(60), (y + 60).min(device.camera.height)))
+    };
+    let cfg = SequenceConfig {
+        device,
+        ambient_e_per_s: 1e5,
+        ambient_gradient: 0.3,
+        distractor_rate: 0.05,
+        seed: a.seed,
+        rows: None,
+    };
+    let (w, h) = (device.camera.width, device.camera.height);
+    let mut cal = Calibrator::new();
+    let distances: Vec<f64> = (0..13).map(|i| 0.5 + 0.25 * i as f64).collect();
+    let mut err = None;
+    render_walls(&cfg, &distances, 3, |f| {
+        let view = GrayView::packed(f.image, w, h).map_err(|e| e.to_string())?;
+        if let Err(e) = cal.add(&view, f.true_range_m) {
+            err = Some(e);
+        }
+        Ok(())
+    })
+    .map_err(anyhow::Error::msg)?;
+    if let Some(e) = err {
+        anyhow::bail!(e);
+    }
+    let (calib, lfit, rfit) = cal.finish(Sensor::PROTOTYPE, 1.5).map_err(anyhow::Error::msg)?;
+    vcane_io::write_json_atomic(&a.out.join("calib.json"), &calib)?;
     println!(
-        "  upward pivot {:.0} -> {:.0} deg at {:.0} deg/s, {} Hz: {} samples over {:.2} s, {} with a return",
-        setup.motion.config().pitch_start_rad.to_degrees(),
-        setup.motion.config().pitch_end_rad.to_degrees(),
-        setup.motion.config().omega_rad_s.to_degrees(),
-        setup.sampling.rate_hz,
-        profile.samples.len(),
-        setup.motion.duration_s(),
-        returns
+        "  calibration: epipolar line at row {:.2} (true {:.2}), RMS {:.2} px; range model RMS {:.3} px",
+        lfit.line.y_at_cx,
+        line.y_at(line.cx),
+        lfit.rms_px,
+        rfit.map_or(0.0, |f| f.rms_px)
     );
-    println!("  true transitions:");
-    for t in &profile.transitions {
+    // The walk.
+    let d = scene.device;
+    let motion = Motion::new(MotionConfig {
+        hand: Hand {
+            wrist_x_m: 0.0,
+            wrist_height_m: d.wrist_height_m,
+            offset_forward_m: 0.12,
+            offset_up_m: 0.0,
+            walk_speed_m_s: 0.45,
+        },
+        trajectory: Trajectory::Sweeps { count: 5 },
+        pitch_start_rad: d.pitch_start_deg.to_radians(),
+        pitch_end_rad: d.pitch_end_deg.to_radians(),
+        omega_rad_s: 30f64.to_radians(),
+        speed_variation: 0.15,
+        speed_variation_period_s: 1.5,
+        tremor_rms_rad: 0.2f64.to_radians(),
+        tremor_band_hz: (8.0, 12.0),
+        seed: a.seed,
+    })
+    .map_err(anyhow::Error::msg)?;
+    let sampling = SamplingConfig { rate_hz: 15.0, ..SamplingConfig::default() };
+    let noise = NoiseConfig {
+        pitch: PitchNoise { bias_rad_s: 0.1f64.to_radians(), sigma_rad: 0.02f64.to_radians() },
+        seed: a.seed,
+        ..NoiseConfig::EXACT
+    };
+    let profile = vcane_sim::simulate(&scene, &motion, &sampling, &noise).map_err(anyhow::Error::msg)?;
+    let truth = profile.transitions.clone();
+    let n = profile.samples.len();
+    println!(
+        "  walk: {:.1} s, {} frames at 15 Hz, {} sweeps at 30 deg/s, walking at 0.45 m/s",
+        motion.duration_s(),
+        n,
+        5
+    );
+    let bar = indicatif::ProgressBar::new(n as u64);
+    let bar2 = bar.clone();
+    let timings = Arc::new(Mutex::new((Vec::new(), Vec::new())));
+    let source = SimCamera::new(
+        &scene,
+        profile,
+        &SequenceConfig { rows: band, ..cfg.clone() },
+        15.0,
+        &calib,
+        Box::new(move || bar2.inc(1)),
+        timings.clone(),
+    );
+    let config = Config::default();
+    let patterns = config.patterns().map_err(anyhow::Error::msg)?;
+    let wav = a.out.join("cues.wav");
+    let sinks = vec![
+        vcane_pipeline::sink::open(&format!("wav:{}", wav.display()), patterns, config.range_cue())
+            .map_err(anyhow::Error::msg)?,
+    ];
+    let session = a.out.join("session.jsonl");
+    let report = vcane_pipeline::run(
+        Box::new(source),
+        sinks,
+        &config,
+        &RunOptions {
+            record: Some(session.clone()),
+            source_name: "demo:walk-curb-stairs".into(),
+            ..Default::default()
+        },
+    );
+    bar.finish_and_clear();
+    if let Some(e) = &report.error {
+        anyhow::bail!("{e}");
+    }
+    vcane_io::atomic::write_atomic_with(&a.out.join("features.jsonl"), |w| {
+        vcane_io::features::write_features(w, &report.features)
+    })?;
+    // Against the truth.
+    let score = vcane_eval::score::score(&truth, &report.features, 15.0, n);
+    println!("\n  true hazards and what the device decided:");
+    for h in &score.hazards {
+        let t = truth.iter().find(|t| t.index as u64 == h.index);
         println!(
-            "    sample {:>3}  t = {:6.3} s  {:<12} {} -> {} m{}",
-            t.index,
-            t.t_s,
-            format!("{:?}", t.kind),
-            t.range_before_m.map_or("-".into(), |r| format!("{r:.3}")),
-            t.range_after_m.map_or("-".into(), |r| format!("{r:.3}")),
-            if t.hazard { "" } else { "  (not a hazard)" }
+            "    t = {:5.2} s  {:<12}  {}",
+            t.map_or(0.0, |t| t.t_s),
+            h.class.name(),
+            match (h.found, h.delay_samples, h.kind_correct) {
+                (true, Some(d), Some(k)) =>
+                    format!("found, {d} sample(s) later{}", if k { "" } else { " (kind differs)" }),
+                _ => "MISSED".to_string(),
+            }
         );
     }
-    println!("  wrote {}, {}, {}", csv.display(), truth.display(), plot.display());
+    let found = score.hazards.iter().filter(|h| h.found).count();
+    println!(
+        "  {found} of {} hazards found; {} false alarms; {} features in all",
+        score.hazards.len(),
+        score.false_alarms,
+        report.features.len()
+    );
+    // The plot: the ranges the device measured, its features, the truth.
+    let session_read = vcane_io::session::read_session(&session).map_err(anyhow::Error::msg)?;
+    let samples: Vec<vcane_core::RangeSample> = session_read
+        .records
+        .iter()
+        .filter_map(|r| match r {
+            vcane_io::session::Record::Sample { t_s, range_m, pitch_rad } => {
+                Some(vcane_core::RangeSample { t_s: *t_s, range_m: *range_m, pitch_rad: *pitch_rad })
+            }
+            _ => None,
+        })
+        .collect();
+    let mut tracker = config.tracker(true).map_err(anyhow::Error::msg)?;
+    let filtered: Vec<Option<f64>> = samples.iter().map(|s| tracker.push(s).filtered_m).collect();
+    let truth_t: Vec<f64> = truth
+        .iter()
+        .filter(|t| {
+            t.hazard
+                && matches!(
+                    t.kind,
+                    TransitionKind::JumpNearer | TransitionKind::JumpFarther | TransitionKind::Crease
+                )
+        })
+        .map(|t| t.t_s)
+        .collect();
+    let chart = vcane_eval::figures::detection_chart(
+        "Demo: walking up to a curb and a staircase (camera frames -> ranges -> features)",
+        &samples,
+        &filtered,
+        &report.features,
+        &truth_t,
+    );
+    vcane_eval::plot::render_svg(&chart, &a.out.join("profile.svg")).map_err(anyhow::Error::msg)?;
+    // Stage timings.
+    let (mut render, mut ranging) = timings.lock().map(|g| g.clone()).unwrap_or_default();
+    println!("\n  stage timings (per frame / sample):");
+    println!(
+        "    simulator, rendering a frame      median {:7.3} ms  p99 {:7.3} ms",
+        ms(&mut render, 0.5),
+        ms(&mut render, 0.99)
+    );
+    println!(
+        "    ranging (spot, exposure, Eq 1)     median {:7.3} ms  p99 {:7.3} ms",
+        ms(&mut ranging, 0.5),
+        ms(&mut ranging, 0.99)
+    );
+    for l in &report.latency {
+        if l.n > 0 {
+            println!("    {:<34} median {:7.3} ms  p99 {:7.3} ms", l.stage, 1e3 * l.median_s, 1e3 * l.p99_s);
+        }
+    }
+    println!("  {} samples, {} dropped", report.samples, report.dropped);
+    println!(
+        "\n  wrote {}: cues.wav, profile.svg, session.jsonl (replay: vcane replay {}), features.jsonl, calib.json",
+        a.out.display(),
+        session.display()
+    );
+    println!("  done in {:.1} s", t_start.elapsed().as_secs_f64());
     Ok(())
 }

@@ -3,6 +3,7 @@
 //! stage on its own thread; sessions are recorded for exact replay.
 #![warn(missing_docs)]
 
+pub mod calibration;
 pub mod config;
 pub mod run;
 pub mod sink;

@@ -350,7 +350,8 @@ pub fn run(
             }
             Ok(None) => {
                 // Before the first sample a sensor gets a second to start delivering.
-                let limit = if first_t.is_some() { opts.fault_timeout_s } else { opts.fault_timeout_s.max(1.0) };
+                let limit =
+                    if first_t.is_some() { opts.fault_timeout_s } else { opts.fault_timeout_s.max(1.0) };
                 if live && !in_fault && last_arrival.elapsed().as_secs_f64() > limit {
                     in_fault = true;
                     let t = last_t + last_arrival.elapsed().as_secs_f64();

@@ -403,3 +403,74 @@ pub fn open(spec: &str, opts: &SourceOptions) -> Result<Box<dyn Source>, String>
         _ => return Err(format!("source {spec:?}: unknown kind {kind:?} (unknown sensor model?)")),
     })
 }
+
+/// The simulator's camera: frames of a simulated pivot rendered one by one, and ranged by the
+/// device's calibrated pipeline (light compensation included), with the gyro's pitch. The whole
+/// chain of the real device, fed by the renderer instead of a camera.
+pub struct SimCamera {
+    renderer: vcane_sim::sequence::FrameRenderer,
+    samples: std::vec::IntoIter<vcane_sim::SimSample>,
+    ranger: Ranger,
+    size: (usize, usize),
+    on_frame: Box<dyn FnMut() + Send>,
+    shared: std::sync::Arc<std::sync::Mutex<(Vec<f64>, Vec<f64>)>>,
+}
+
+impl SimCamera {
+    /// Frames of `profile` in `scene` through `calib`; `on_frame` is called after each frame
+    /// (progress); `timings` receives (render, ranging) seconds per frame.
+    pub fn new(
+        scene: &vcane_sim::Scene,
+        profile: vcane_sim::Profile,
+        cfg: &vcane_sim::sequence::SequenceConfig,
+        rate_hz: f64,
+        calib: &Calibration,
+        on_frame: Box<dyn FnMut() + Send>,
+        timings: std::sync::Arc<std::sync::Mutex<(Vec<f64>, Vec<f64>)>>,
+    ) -> Self {
+        let mut ranger = Ranger::new(
+            SpotConfig::default(),
+            calib.line(),
+            calib.model(),
+            RangeWindow::default(),
+            Exposure { integration_s: 2e-3, gain: 1.0 },
+        );
+        ranger.set_limits(vcane_core::exposure::ExposureLimits {
+            max_integration_s: 0.9 / rate_hz,
+            ..Default::default()
+        });
+        SimCamera {
+            renderer: vcane_sim::sequence::FrameRenderer::new(scene, cfg, rate_hz),
+            samples: profile.samples.into_iter(),
+            ranger,
+            size: (cfg.device.camera.width, cfg.device.camera.height),
+            on_frame,
+            shared: timings,
+        }
+    }
+}
+
+impl Source for SimCamera {
+    fn next(&mut self) -> Step {
+        let Some(s) = self.samples.next() else { return Step::End };
+        let t0 = Instant::now();
+        let exposure = self.ranger.exposure();
+        let (img, _) = self.renderer.render(&s, exposure);
+        let t1 = Instant::now();
+        let view = match GrayView::packed(img, self.size.0, self.size.1) {
+            Ok(v) => v,
+            Err(e) => return Step::Error(e.to_string()),
+        };
+        let r = self.ranger.process(&view);
+        let t2 = Instant::now();
+        if let Ok(mut g) = self.shared.lock() {
+            g.0.push((t1 - t0).as_secs_f64());
+            g.1.push((t2 - t1).as_secs_f64());
+        }
+        (self.on_frame)();
+        Step::Sample(RangeSample { t_s: s.t_s, range_m: r.range_m, pitch_rad: s.measured.pitch_rad })
+    }
+    fn has_pitch(&self) -> bool {
+        true
+    }
+}

@@ -16,6 +16,7 @@ const SCENES: &[(&str, &str)] = &[
     ("fig1-wall", include_str!("../scenes/fig1-wall.toml")),
     ("fig1-step", include_str!("../scenes/fig1-step.toml")),
     ("fig1-dropoff", include_str!("../scenes/fig1-dropoff.toml")),
+    ("walk-curb-stairs", include_str!("../scenes/walk-curb-stairs.toml")),
 ];
 
 /// Names of the built-in scenes, in a stable order.

@@ -9,7 +9,7 @@ use vcane_core::image::GrayView;
 use vcane_core::spot::{EpipolarLine, SpotConfig, SpotDetector};
 
 use crate::camera::{Device, DistractorField, FrameSpec, FrameTruth, render};
-use crate::profile::Profile;
+use crate::profile::{Profile, SimSample};
 use crate::scene::Scene;
 
 /// Settings of a sequence.
@@ -57,6 +57,66 @@ pub fn true_line(dev: &Device) -> EpipolarLine {
     }
 }
 
+/// Renders the frames of a profile one at a time (the exposure comes from outside: the device's
+/// light compensation).
+pub struct FrameRenderer {
+    scene: Scene,
+    cfg: SequenceConfig,
+    rate_hz: f64,
+    img: Vec<u8>,
+    rng: ChaCha8Rng,
+    field: DistractorField,
+    line: EpipolarLine,
+    last_spot: Option<(f64, f64)>,
+}
+
+impl FrameRenderer {
+    /// A renderer for frames of `scene` at `rate_hz`.
+    pub fn new(scene: &Scene, cfg: &SequenceConfig, rate_hz: f64) -> Self {
+        let dev = cfg.device;
+        FrameRenderer {
+            scene: scene.clone(),
+            img: vec![0u8; dev.camera.width * dev.camera.height],
+            rng: ChaCha8Rng::seed_from_u64(cfg.seed),
+            field: DistractorField::new(cfg.seed, cfg.distractor_rate),
+            line: true_line(&dev),
+            last_spot: None,
+            cfg: cfg.clone(),
+            rate_hz,
+        }
+    }
+
+    /// Render the frame of one sample taken with `exposure`; returns the image and its truth.
+    pub fn render(&mut self, s: &SimSample, exposure: Exposure) -> (&[u8], FrameTruth) {
+        let dev = &self.cfg.device;
+        let (w, h) = (dev.camera.width, dev.camera.height);
+        let range = s.true_range_m;
+        let seg = s.segment.map(|k| &self.scene.segments[k]);
+        let spot = range.and_then(|r| dev.spot_position(r));
+        let speed = match (spot, self.last_spot) {
+            (Some(a), Some(b)) => (a.0 - b.0).abs() * self.rate_hz,
+            _ => 0.0,
+        };
+        self.last_spot = spot;
+        let reflectance = seg.map_or(0.3, |g| g.material.reflectance);
+        let spot_e = dev.laser_e_per_s * reflectance / range.map_or(4.0, |r| r * r) / 9.0;
+        let line = self.line;
+        let spec = FrameSpec {
+            range_m: range,
+            reflectance,
+            incidence_rad: s.incidence_rad.unwrap_or(0.0),
+            spot_speed_px_s: speed,
+            ambient_e_per_s: self.cfg.ambient_e_per_s * (0.5 + reflectance),
+            ambient_gradient: self.cfg.ambient_gradient,
+            distractors: self.field.next(w, h, |x| line.y_at(x), spot_e),
+            exposure,
+            rows: self.cfg.rows,
+        };
+        let truth = render(dev, &spec, &mut self.rng, &mut self.img);
+        (&self.img, truth)
+    }
+}
+
 /// Render the frames of `profile` (sampled in `scene`) and hand each to `sink`.
 pub fn render_sequence(
     scene: &Scene,
@@ -65,41 +125,24 @@ pub fn render_sequence(
     rate_hz: f64,
     mut sink: impl FnMut(SimFrame) -> Result<(), String>,
 ) -> Result<(), String> {
-    let dev = &cfg.device;
+    let dev = cfg.device;
     let (w, h) = (dev.camera.width, dev.camera.height);
-    let mut img = vec![0u8; w * h];
-    let mut rng = ChaCha8Rng::seed_from_u64(cfg.seed);
-    let mut field = DistractorField::new(cfg.seed, cfg.distractor_rate);
-    let line = true_line(dev);
+    let line = true_line(&dev);
     let mut det = SpotDetector::new(SpotConfig::default());
     let lim = ExposureLimits { max_integration_s: 0.9 / rate_hz, ..ExposureLimits::default() };
     let mut exposure = Exposure { integration_s: 2e-3, gain: 1.0 };
-    let mut last_spot: Option<(f64, f64)> = None;
+    let mut r = FrameRenderer::new(scene, cfg, rate_hz);
     for s in &profile.samples {
-        let range = s.true_range_m;
-        let seg = s.segment.map(|k| &scene.segments[k]);
-        let spot = range.and_then(|r| dev.spot_position(r));
-        let speed = match (spot, last_spot) {
-            (Some(a), Some(b)) => (a.0 - b.0).abs() * rate_hz,
-            _ => 0.0,
-        };
-        last_spot = spot;
-        let reflectance = seg.map_or(0.3, |g| g.material.reflectance);
-        let spot_e = dev.laser_e_per_s * reflectance / range.map_or(4.0, |r| r * r) / 9.0;
-        let spec = FrameSpec {
-            range_m: range,
-            reflectance,
-            incidence_rad: s.incidence_rad.unwrap_or(0.0),
-            spot_speed_px_s: speed,
-            ambient_e_per_s: cfg.ambient_e_per_s * (0.5 + reflectance),
-            ambient_gradient: cfg.ambient_gradient,
-            distractors: field.next(w, h, |x| line.y_at(x), spot_e),
+        let (img, truth) = r.render(s, exposure);
+        sink(SimFrame {
+            index: s.index,
+            t_s: s.t_s,
+            image: img,
             exposure,
-            rows: cfg.rows,
-        };
-        let truth = render(dev, &spec, &mut rng, &mut img);
-        sink(SimFrame { index: s.index, t_s: s.t_s, image: &img, exposure, truth, true_range_m: range })?;
-        let view = GrayView::packed(&img, w, h).map_err(|e| e.to_string())?;
+            truth,
+            true_range_m: s.true_range_m,
+        })?;
+        let view = GrayView::packed(img, w, h).map_err(|e| e.to_string())?;
         let res = det.detect(&view, &line);
         exposure = next_exposure(exposure, &res.stats, &lim);
     }
