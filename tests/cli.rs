@@ -221,15 +221,39 @@ fn figure1_and_demo_write_their_outputs() {
     let demo = dir.path().join("demo");
     let o = vcane(&["demo", "--out", demo.to_str().unwrap()]);
     assert!(o.status.success(), "{}", stderr(&o));
-    for f in ["profile.csv", "truth.json", "profile.svg"] {
+    for f in ["cues.wav", "profile.svg", "session.jsonl", "features.jsonl", "calib.json"] {
         assert!(demo.join(f).exists(), "{f}");
     }
-    assert!(stdout(&o).contains("Crease"), "{}", stdout(&o));
+    let text = stdout(&o);
+    assert!(text.contains("hazards found") && text.contains("stage timings"), "{text}");
+    // The demo finds most of the walk's hazards with few false alarms.
+    let line = text.lines().find(|l| l.contains("hazards found")).unwrap();
+    let nums: Vec<usize> = line.split(|c: char| !c.is_ascii_digit()).filter_map(|t| t.parse().ok()).collect();
+    let (found, total, false_alarms) = (nums[0], nums[1], nums[2]);
+    assert!(found * 10 >= total * 9 && false_alarms <= 2, "{line}");
+    // Its recording replays exactly.
+    let o = vcane(&["replay", demo.join("session.jsonl").to_str().unwrap()]);
+    assert!(o.status.success() && stdout(&o).contains("reproduced exactly"), "{}", stdout(&o));
 }
 
 #[test]
 fn every_subcommand_has_help() {
-    for sub in ["demo", "design", "scenes", "profile", "figure1"] {
+    for sub in [
+        "demo",
+        "design",
+        "scenes",
+        "profile",
+        "figure1",
+        "detect",
+        "eval",
+        "simulate",
+        "calibrate",
+        "range",
+        "figure3",
+        "run",
+        "replay",
+        "config",
+    ] {
         let o = vcane(&[sub, "--help"]);
         assert!(o.status.success(), "{sub}");
         assert!(stdout(&o).contains("Usage"), "{sub}");

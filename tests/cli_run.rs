@@ -1,0 +1,130 @@
+//! `vcane run`, `replay`, `config` and `detect` as processes, on offline sources.
+
+use std::path::Path;
+use std::process::{Command, Output};
+
+fn vcane(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_vcane")).args(args).output().expect("vcane runs")
+}
+
+fn err(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+fn out(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stdout).into_owned()
+}
+
+fn p(x: &Path) -> &str {
+    x.to_str().unwrap()
+}
+
+#[test]
+fn run_records_and_replay_reproduces_even_when_cut_short() {
+    let dir = tempfile::tempdir().unwrap();
+    let rec = dir.path().join("s.jsonl");
+    let wav = dir.path().join("c.wav");
+    let feats = dir.path().join("f.jsonl");
+    let o = vcane(&[
+        "run",
+        "--source",
+        "sim:curb-down",
+        "--cue",
+        &format!("wav:{}", p(&wav)),
+        "--cue",
+        "none",
+        "--record",
+        p(&rec),
+        "--features",
+        p(&feats),
+    ]);
+    assert!(o.status.success(), "{}", err(&o));
+    assert!(err(&o).contains("latency") && err(&o).contains("dropped"), "{}", err(&o));
+    let f = std::fs::read_to_string(&feats).unwrap();
+    assert!(f.contains("jump_farther") && f.contains("jump_nearer"), "{f}");
+    // Replay: same features, same cue triggers, the same WAV.
+    let wav2 = dir.path().join("r.wav");
+    let o = vcane(&["replay", p(&rec), "--cue", &format!("wav:{}", p(&wav2))]);
+    assert!(o.status.success() && out(&o).contains("reproduced exactly"), "{}{}", out(&o), err(&o));
+    assert_eq!(std::fs::read(&wav).unwrap(), std::fs::read(&wav2).unwrap());
+    // Power loss half way through a line: replays up to the last complete record.
+    let text = std::fs::read_to_string(&rec).unwrap();
+    let cut = &text[..text.len() * 2 / 3];
+    let cut = &cut[..cut.rfind('\n').unwrap() + 12];
+    let short = dir.path().join("short.jsonl");
+    std::fs::write(&short, cut).unwrap();
+    let o = vcane(&["replay", p(&short)]);
+    assert!(o.status.success(), "{}", err(&o));
+    assert!(
+        err(&o).contains("cut short") && out(&o).contains("reproduced exactly"),
+        "{}{}",
+        out(&o),
+        err(&o)
+    );
+    // A tampered recording does not reproduce.
+    let tampered = text.replacen("\"kind\":\"jump_farther\"", "\"kind\":\"crease\"", 1);
+    let bad = dir.path().join("bad.jsonl");
+    std::fs::write(&bad, tampered).unwrap();
+    let o = vcane(&["replay", p(&bad)]);
+    assert!(!o.status.success() && out(&o).contains("differs"), "{}", out(&o));
+}
+
+#[test]
+fn csv_source_detect_and_config_errors() {
+    let dir = tempfile::tempdir().unwrap();
+    let csv = dir.path().join("p.csv");
+    let o = vcane(&[
+        "profile",
+        "--scene",
+        "step-down",
+        "--trajectory",
+        "up-down",
+        "--offset-forward-m",
+        "0.13",
+        "--out",
+        p(&csv),
+    ]);
+    assert!(o.status.success(), "{}", err(&o));
+    let feats = dir.path().join("f.jsonl");
+    let o = vcane(&[
+        "run",
+        "--source",
+        &format!("csv:{}", p(&csv)),
+        "--cue",
+        "terminal",
+        "--features",
+        p(&feats),
+    ]);
+    assert!(o.status.success(), "{}", err(&o));
+    let from_run = std::fs::read_to_string(&feats).unwrap();
+    // `vcane detect` on the same file gives the same features as the pipeline.
+    let o = vcane(&["detect", "--input", p(&csv)]);
+    assert!(o.status.success(), "{}", err(&o));
+    assert_eq!(out(&o), from_run);
+    assert!(from_run.contains("jump_farther"), "{from_run}");
+    // Malformed CSV rows name their line; --keep-going skips them.
+    let bad = dir.path().join("bad.csv");
+    std::fs::write(&bad, "t_s,range_m,pitch_rad\n0,1.0,-0.5\n0.1,oops,-0.4\n0.2,1.1,-0.3\n").unwrap();
+    let o = vcane(&["detect", "--input", p(&bad)]);
+    assert!(!o.status.success() && err(&o).contains("bad.csv:3"), "{}", err(&o));
+    let o = vcane(&["detect", "--input", p(&bad), "--keep-going"]);
+    assert!(o.status.success() && err(&o).contains("skipped"), "{}", err(&o));
+    // Configuration: defaults print and parse back; a malformed one names the line.
+    let o = vcane(&["config", "--print-defaults"]);
+    assert!(o.status.success());
+    let cfg = dir.path().join("c.toml");
+    std::fs::write(&cfg, out(&o)).unwrap();
+    let o = vcane(&["config", "--check", p(&cfg)]);
+    assert!(o.status.success(), "{}", err(&o));
+    std::fs::write(&cfg, "[tracker]\ngate = 2.0\n").unwrap();
+    let o = vcane(&["run", "--source", &format!("csv:{}", p(&csv)), "--cue", "none", "--config", p(&cfg)]);
+    assert!(!o.status.success() && err(&o).contains("tracker.gate"), "{}", err(&o));
+    std::fs::write(&cfg, "[tracker\n").unwrap();
+    let o = vcane(&["config", "--check", p(&cfg)]);
+    assert!(!o.status.success() && err(&o).contains("c.toml:1"), "{}", err(&o));
+    // Unknown sinks and sources.
+    let o = vcane(&["run", "--source", "sim:wall", "--cue", "speaker"]);
+    assert!(!o.status.success() && err(&o).contains("cue sink"), "{}", err(&o));
+    let o = vcane(&["run", "--source", "frames:/nonexistent"]);
+    assert!(!o.status.success() && err(&o).contains("--calib"), "{}", err(&o));
+}
