@@ -44,6 +44,8 @@ enum Command {
     Range(Box<cmd::range::RangeArgs>),
     /// Reproduce the paper's Figure 3: ranging accuracy against distance, on simulated frames.
     Figure3(cmd::figure3::Figure3Args),
+    /// Line-laser mode: the laser line in each column of a frame (or an on/off pair), and range.
+    Stripe(cmd::stripe::StripeArgs),
     /// Run the device: a source through tracking and cues into sinks (live or offline).
     Run(Box<cmd::run::RunArgs>),
     /// Replay a recorded session and check that it reproduces the same features and cues.
@@ -66,6 +68,7 @@ fn main() -> ExitCode {
         Command::Calibrate(a) => cmd::calibrate::run(*a),
         Command::Range(a) => cmd::range::run(*a),
         Command::Figure3(a) => cmd::figure3::run(a),
+        Command::Stripe(a) => cmd::stripe::run(a),
         Command::Run(a) => cmd::run::run(*a),
         Command::Replay(a) => cmd::run::replay(a),
         Command::Config(a) => cmd::run::config(a),

@@ -131,3 +131,56 @@ fn raw_stream_on_stdin_and_a_stream_cut_mid_frame() {
     let o = vcane(&["range", "--raw", "10by10", "--calib", p(&calib), "--out", p(&out)]);
     assert!(!o.status.success() && err(&o).contains("WIDTHxHEIGHT"));
 }
+
+#[test]
+fn stripe_mode_gives_a_row_and_range_per_column() {
+    let dir = tempfile::tempdir().unwrap();
+    let (w, h) = (64u32, 48u32);
+    let mut on = image::GrayImage::new(w, h);
+    let off = image::GrayImage::from_pixel(w, h, image::Luma([30]));
+    for x in 0..w {
+        for y in 0..h {
+            let row = 20.0 + 0.05 * x as f64;
+            let v = if (20..30).contains(&x) {
+                30.0
+            } else {
+                30.0 + 150.0 * (-0.5 * (y as f64 - row).powi(2)).exp()
+            };
+            on.put_pixel(x, y, image::Luma([v as u8]));
+        }
+    }
+    let (pon, poff) = (dir.path().join("on.png"), dir.path().join("off.png"));
+    on.save(&pon).unwrap();
+    off.save(&poff).unwrap();
+    let out = dir.path().join("s.csv");
+    let o = vcane(&[
+        "stripe",
+        "--on",
+        p(&pon),
+        "--off",
+        p(&poff),
+        "--channel",
+        "luma",
+        "--baseline-mm",
+        "22.5",
+        "--rad-per-px",
+        "0.0033",
+        "--row-at-infinity",
+        "40",
+        "--out",
+        p(&out),
+    ]);
+    assert!(o.status.success(), "{}", err(&o));
+    let text = std::fs::read_to_string(&out).unwrap();
+    let rows: Vec<Vec<&str>> = text.lines().skip(1).map(|l| l.split(',').collect()).collect();
+    assert_eq!(rows.len(), 64);
+    for (x, r) in rows.iter().enumerate() {
+        if (20..30).contains(&x) {
+            assert_eq!(r[1], "", "absorbed column {x} reports no return");
+        } else {
+            let row: f64 = r[1].parse().unwrap();
+            assert!((row - (20.0 + 0.05 * x as f64)).abs() < 0.3, "{x}: {row}");
+            assert!(r[2].parse::<f64>().unwrap() > 0.0);
+        }
+    }
+}

@@ -6,13 +6,9 @@ use std::sync::{Arc, Mutex};
 
 use anyhow::{Context, Result};
 use clap::Args;
-use vcane_core::Sensor;
-use vcane_core::image::GrayView;
-use vcane_pipeline::calibration::Calibrator;
 use vcane_pipeline::source::SimCamera;
 use vcane_pipeline::{Config, RunOptions};
-use vcane_sim::camera::Device;
-use vcane_sim::sequence::{SequenceConfig, render_walls, true_line};
+use vcane_sim::sequence::{SequenceConfig, true_line};
 use vcane_sim::{
     Hand, Motion, MotionConfig, NoiseConfig, PitchNoise, SamplingConfig, Trajectory, TransitionKind,
 };
@@ -51,36 +47,14 @@ pub fn run(a: DemoArgs) -> Result<()> {
     let scene = vcane_sim::library::builtin("walk-curb-stairs")?;
     println!("vcane demo: {}", scene.description);
     // The device and its self-calibration.
-    let device = Device::misaligned(Sensor::PROTOTYPE, 7);
+    let (cfg, (calib, lfit, rfit)) =
+        vcane_pipeline::calibration::simulated_device(a.seed).map_err(anyhow::Error::msg)?;
+    let device = cfg.device;
     let line = true_line(&device);
     let band = {
         let y = line.y_at(line.cx).round() as usize;
         Some((y.saturating_sub(60), (y + 60).min(device.camera.height)))
     };
-    let cfg = SequenceConfig {
-        device,
-        ambient_e_per_s: 1e5,
-        ambient_gradient: 0.3,
-        distractor_rate: 0.05,
-        seed: a.seed,
-        rows: None,
-    };
-    let (w, h) = (device.camera.width, device.camera.height);
-    let mut cal = Calibrator::new();
-    let distances: Vec<f64> = (0..13).map(|i| 0.5 + 0.25 * i as f64).collect();
-    let mut err = None;
-    render_walls(&cfg, &distances, 3, |f| {
-        let view = GrayView::packed(f.image, w, h).map_err(|e| e.to_string())?;
-        if let Err(e) = cal.add(&view, f.true_range_m) {
-            err = Some(e);
-        }
-        Ok(())
-    })
-    .map_err(anyhow::Error::msg)?;
-    if let Some(e) = err {
-        anyhow::bail!(e);
-    }
-    let (calib, lfit, rfit) = cal.finish(Sensor::PROTOTYPE, 1.5).map_err(anyhow::Error::msg)?;
     vcane_io::write_json_atomic(&a.out.join("calib.json"), &calib)?;
     println!(
         "  calibration: epipolar line at row {:.2} (true {:.2}), RMS {:.2} px; range model RMS {:.3} px",

@@ -11,3 +11,4 @@ pub mod range;
 pub mod run;
 pub mod scenes;
 pub mod simulate;
+pub mod stripe;

@@ -13,7 +13,7 @@ use vcane_pipeline::{Config, RunOptions, RunReport};
 /// each stage on its own thread. On exit, prints per-stage latency (median, 99th percentile) and
 /// drop counts.
 ///
-/// SRC: `sim:SCENE`, `frames:DIR` or `raw:WxH` (with `--calib`), `csv:FILE`, `tfluna:PORT`,
+/// SRC: `sim:SCENE`, `sim-camera:SCENE`, `frames:DIR` or `raw:WxH` (with `--calib`), `csv:FILE`, `tfluna:PORT`,
 /// `tfmini-s:PORT`, `tfmini-plus:PORT` (serial 1-D lidars, e.g. /dev/ttyUSB0), `replay:FILE`.
 /// SINK: `wav:FILE`, `audio`, `serial:PORT` (vibration board), `terminal`, `none`.
 #[derive(Args)]

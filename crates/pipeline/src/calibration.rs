@@ -10,6 +10,9 @@ use vcane_core::spot::calib::{LineFit, RangeFit, fit_epipolar_line, fit_range_mo
 use vcane_core::spot::{SpotConfig, SpotDetector};
 use vcane_io::calib::{Calibration, ImageSize, LineJson};
 
+/// A calibration with the line fit and, when frames at known ranges were given, the range fit.
+pub type Fitted = (Calibration, LineFit, Option<RangeFit>);
+
 /// Collects detections frame by frame.
 pub struct Calibrator {
     det: SpotDetector,
@@ -118,4 +121,29 @@ impl Calibrator {
         );
         Ok((cal, fit, rfit))
     }
+}
+
+/// A simulated device, built with a small misalignment, that has calibrated itself on a wall at
+/// 13 known distances from 0.5 to 3.5 m (3 frames each): the sequence settings to render its
+/// frames, its calibration, and how well the fits went.
+pub fn simulated_device(seed: u64) -> Result<(vcane_sim::sequence::SequenceConfig, Fitted), String> {
+    use vcane_sim::camera::Device;
+    use vcane_sim::sequence::{SequenceConfig, render_walls};
+    let device = Device::misaligned(Sensor::PROTOTYPE, 7);
+    let cfg = SequenceConfig {
+        device,
+        ambient_e_per_s: 1e5,
+        ambient_gradient: 0.3,
+        distractor_rate: 0.05,
+        seed,
+        rows: None,
+    };
+    let (w, h) = (device.camera.width, device.camera.height);
+    let mut cal = Calibrator::new();
+    let distances: Vec<f64> = (0..13).map(|i| 0.5 + 0.25 * i as f64).collect();
+    render_walls(&cfg, &distances, 3, |f| {
+        let view = GrayView::packed(f.image, w, h).map_err(|e| e.to_string())?;
+        cal.add(&view, f.true_range_m)
+    })?;
+    Ok((cfg, cal.finish(Sensor::PROTOTYPE, 1.5)?))
 }

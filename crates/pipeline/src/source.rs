@@ -1,7 +1,8 @@
 //! Where range samples come from. Every source ends in the same [`RangeSample`] stream; the
 //! tracker and cues never know which one it was.
 //!
-//! `SRC` on the command line: `sim:SCENE` (the simulator, direct range), `csv:FILE` (a
+//! `SRC` on the command line: `sim:SCENE` (the simulator, direct range), `sim-camera:SCENE` (the
+//! simulator's camera frames through the ranging pipeline of a self-calibrated device), `csv:FILE` (a
 //! range-profile CSV), `frames:DIR` and `raw:WxH` (camera frames through the ranging pipeline,
 //! with `--calib`), `tfluna:PORT`, `tfmini-s:PORT`, `tfmini-plus:PORT` (serial 1-D lidars),
 //! `replay:FILE` (the inputs of a recorded session).
@@ -303,15 +304,19 @@ pub struct SourceOptions {
     pub wait_for_sensor: bool,
 }
 
-/// The samples of a simulated hand-held sweep in front of `scene`: three cane-like sweeps at
-/// 20 deg/s, sensor 12 cm ahead of the wrist, tremor, camera noise, 0.4 % spurious returns and
-/// 1 % dropouts, pitch from a slightly drifting gyro.
-pub fn simulated(scene: &str, seed: u64) -> Result<Vec<RangeSample>, String> {
+/// A simulated hand-held sweep in front of `scene`: three cane-like sweeps at 20 deg/s, sensor
+/// 12 cm ahead of the wrist, tremor, pitch from a slightly drifting gyro; with `range_noise`,
+/// camera noise, 0.4 % spurious returns and 1 % dropouts (without, the exact ranges, for the
+/// camera renderer to measure).
+pub fn simulated_profile(
+    scene: &vcane_sim::Scene,
+    seed: u64,
+    range_noise: bool,
+) -> Result<vcane_sim::Profile, String> {
     use vcane_sim::{
         Hand, Motion, MotionConfig, NoiseConfig, PitchNoise, RangeNoise, SamplingConfig, Trajectory,
     };
-    let sc = vcane_sim::library::load(scene).map_err(|e| e.to_string())?;
-    let d = sc.device;
+    let d = scene.device;
     let motion = Motion::new(MotionConfig {
         hand: Hand {
             wrist_x_m: d.wrist_x_m,
@@ -330,21 +335,29 @@ pub fn simulated(scene: &str, seed: u64) -> Result<Vec<RangeSample>, String> {
         tremor_band_hz: (8.0, 12.0),
         seed,
     })?;
-    let noise = NoiseConfig {
-        range: RangeNoise::Camera { sensor: vcane_core::Sensor::PROTOTYPE, sigma_px: 0.25, quantise: false },
-        outlier_rate: 0.004,
-        dropout_rate: 0.01,
-        pitch: PitchNoise { bias_rad_s: 0.1f64.to_radians(), sigma_rad: 0.02f64.to_radians() },
-        seed,
+    let pitch = PitchNoise { bias_rad_s: 0.1f64.to_radians(), sigma_rad: 0.02f64.to_radians() };
+    let noise = if range_noise {
+        NoiseConfig {
+            range: RangeNoise::Camera {
+                sensor: vcane_core::Sensor::PROTOTYPE,
+                sigma_px: 0.25,
+                quantise: false,
+            },
+            outlier_rate: 0.004,
+            dropout_rate: 0.01,
+            pitch,
+            seed,
+        }
+    } else {
+        NoiseConfig { pitch, seed, ..NoiseConfig::EXACT }
     };
-    let p = vcane_sim::simulate(&sc, &motion, &SamplingConfig::default(), &noise)?;
-    Ok(p.measured())
+    vcane_sim::simulate(scene, &motion, &SamplingConfig::default(), &noise)
 }
 
 /// Build the source named by `spec`.
 pub fn open(spec: &str, opts: &SourceOptions) -> Result<Box<dyn Source>, String> {
     let (kind, arg) = spec.split_once(':').ok_or(format!(
-        "source {spec:?}: use sim:SCENE, csv:FILE, frames:DIR, raw:WxH, tfluna:PORT, tfmini-s:PORT, tfmini-plus:PORT or replay:FILE"
+        "source {spec:?}: use sim:SCENE, sim-camera:SCENE, csv:FILE, frames:DIR, raw:WxH, tfluna:PORT, tfmini-s:PORT, tfmini-plus:PORT or replay:FILE"
     ))?;
     let calib = || -> Result<Calibration, String> {
         let p = opts.calib.as_ref().ok_or(format!("source {spec}: camera sources need --calib FILE.json"))?;
@@ -352,7 +365,18 @@ pub fn open(spec: &str, opts: &SourceOptions) -> Result<Box<dyn Source>, String>
     };
     let rate = opts.rate_hz.unwrap_or(15.0);
     Ok(match kind {
-        "sim" => Box::new(VecSource::new(simulated(arg, 1)?, true)),
+        "sim" => {
+            let sc = vcane_sim::library::load(arg).map_err(|e| e.to_string())?;
+            Box::new(VecSource::new(simulated_profile(&sc, 1, true)?.measured(), true))
+        }
+        "sim-camera" => {
+            // The whole device: a self-calibrated simulated camera, frames ranged one by one.
+            let sc = vcane_sim::library::load(arg).map_err(|e| e.to_string())?;
+            let (cfg, (calib, _, _)) = crate::calibration::simulated_device(1)?;
+            let profile = simulated_profile(&sc, 1, false)?;
+            let timings = std::sync::Arc::new(std::sync::Mutex::new((Vec::new(), Vec::new())));
+            Box::new(SimCamera::new(&sc, profile, &cfg, 15.0, &calib, Box::new(|| {}), timings))
+        }
         "csv" => {
             let r = vcane_io::read_profile(Path::new(arg), opts.keep_going).map_err(|e| e.to_string())?;
             for e in &r.skipped {
