@@ -1,6 +1,6 @@
 //! Where the cues go. `SINK` on the command line: `wav:FILE`, `serial:PORT` (the vibration
-//! board, see `vcane_io::actuator`), `terminal`, `none` (and `audio`, live sound, in builds with
-//! the `audio` feature).
+//! board, see `vcane_io::actuator`), `terminal`, `none`, and `audio` (live sound through the
+//! sound card, in builds with the `audio` feature).
 //!
 //! Every sink keeps its own replica of the cue engine and feeds it the same messages in the same
 //! order, so all of them play the same cue track.
@@ -246,12 +246,136 @@ pub fn open(spec: &str, patterns: Patterns, range: RangeCue) -> Result<Box<dyn S
         "serial" if !arg.is_empty() => Box::new(SerialSink::open(arg, patterns, range)?),
         "terminal" => Box::new(TerminalSink::new()),
         "none" => Box::new(NoneSink),
+        #[cfg(feature = "audio")]
+        "audio" => Box::new(audio::AudioSink::open(patterns, range)?),
+        #[cfg(not(feature = "audio"))]
         "audio" => {
             return Err(
-                "cue sink audio: this vcane was built without live sound (the `audio` feature); use wav:FILE"
+                "cue sink audio: this vcane was built without live sound; rebuild with `--features audio` \
+                        (needs libasound2-dev), or use wav:FILE"
                     .into(),
             );
         }
         _ => return Err(format!("cue sink {spec:?}: use wav:FILE, audio, serial:PORT, terminal or none")),
     })
+}
+
+/// Live sound through the sound card (cpal). The stream lives on its own thread (a cpal stream
+/// may not move between threads); the cue engine is shared with the audio callback, which plays
+/// the cue at the sample-clock time that corresponds to now.
+#[cfg(feature = "audio")]
+mod audio {
+    use std::sync::atomic::{AtomicBool, Ordering};
+    use std::sync::{Arc, Mutex, mpsc};
+    use std::time::{Duration, Instant};
+
+    use cpal::traits::{DeviceTrait, HostTrait, StreamTrait};
+    use vcane_core::cue::{CueEngine, Patterns, RangeCue};
+
+    use super::{Msg, Sink, Timed, apply};
+
+    struct Shared {
+        engine: CueEngine,
+        clock: Option<(f64, Instant)>, // (sample time, wall time) of the latest message
+    }
+
+    pub struct AudioSink {
+        shared: Arc<Mutex<Shared>>,
+        stop: Arc<AtomicBool>,
+        thread: Option<std::thread::JoinHandle<()>>,
+        rate: u32,
+    }
+
+    impl AudioSink {
+        pub fn open(patterns: Patterns, range: RangeCue) -> Result<Self, String> {
+            let shared =
+                Arc::new(Mutex::new(Shared { engine: CueEngine::new(patterns, range), clock: None }));
+            let stop = Arc::new(AtomicBool::new(false));
+            let (tx, rx) = mpsc::channel::<Result<u32, String>>();
+            let (sh, st) = (shared.clone(), stop.clone());
+            let thread = std::thread::spawn(move || {
+                let host = cpal::default_host();
+                let Some(dev) = host.default_output_device() else {
+                    let _ = tx.send(Err("cue sink audio: no sound output device".into()));
+                    return;
+                };
+                let cfg = match dev.default_output_config() {
+                    Ok(c) => c,
+                    Err(e) => {
+                        let _ = tx.send(Err(format!("cue sink audio: {e}")));
+                        return;
+                    }
+                };
+                let channels = cfg.channels() as usize;
+                let cfg: cpal::StreamConfig = cfg.into();
+                let rate = cfg.sample_rate;
+                let dt = 1.0 / rate as f64;
+                let mut phase = 0.0f64;
+                let stream = dev.build_output_stream(
+                    cfg,
+                    move |data: &mut [f32], _: &cpal::OutputCallbackInfo| {
+                        let mut g = match sh.lock() {
+                            Ok(g) => g,
+                            Err(e) => e.into_inner(),
+                        };
+                        let Some((t0, w0)) = g.clock else {
+                            data.fill(0.0);
+                            return;
+                        };
+                        let start = t0 + w0.elapsed().as_secs_f64();
+                        for (k, frame) in data.chunks_mut(channels).enumerate() {
+                            let c = g.engine.command(start + k as f64 * dt);
+                            phase = (phase + c.tone_hz * dt).fract();
+                            let v = if c.tone_hz > 0.0 {
+                                (c.intensity * (std::f64::consts::TAU * phase).sin() * 0.5) as f32
+                            } else {
+                                0.0
+                            };
+                            frame.fill(v);
+                        }
+                    },
+                    |e| eprintln!("audio: {e}"),
+                    None,
+                );
+                let stream = match stream {
+                    Ok(s) => s,
+                    Err(e) => {
+                        let _ = tx.send(Err(format!("cue sink audio: {e}")));
+                        return;
+                    }
+                };
+                if let Err(e) = stream.play() {
+                    let _ = tx.send(Err(format!("cue sink audio: {e}")));
+                    return;
+                }
+                let _ = tx.send(Ok(rate));
+                while !st.load(Ordering::Relaxed) {
+                    std::thread::sleep(Duration::from_millis(20));
+                }
+            });
+            let rate = rx.recv().map_err(|_| "cue sink audio: the audio thread failed".to_string())??;
+            Ok(AudioSink { shared, stop, thread: Some(thread), rate })
+        }
+    }
+
+    impl Sink for AudioSink {
+        fn handle(&mut self, m: &Timed) -> Result<(), String> {
+            let mut g = self.shared.lock().map_err(|_| "audio state poisoned".to_string())?;
+            g.clock = Some((m.t_s, Instant::now()));
+            apply(&mut g.engine, m);
+            if m.msg == Msg::End {
+                g.engine.range(m.t_s, None);
+            }
+            Ok(())
+        }
+        fn finish(mut self: Box<Self>) -> Result<String, String> {
+            // Let the last pattern play out.
+            std::thread::sleep(Duration::from_millis(600));
+            self.stop.store(true, Ordering::Relaxed);
+            if let Some(t) = self.thread.take() {
+                let _ = t.join();
+            }
+            Ok(format!("audio: played at {} Hz", self.rate))
+        }
+    }
 }
