@@ -128,3 +128,51 @@ fn csv_source_detect_and_config_errors() {
     let o = vcane(&["run", "--source", "frames:/nonexistent"]);
     assert!(!o.status.success() && err(&o).contains("--calib"), "{}", err(&o));
 }
+
+#[test]
+fn a_separate_pitch_stream_feeds_the_known_angle_tracker() {
+    let dir = tempfile::tempdir().unwrap();
+    let full = dir.path().join("full.csv");
+    let o = vcane(&[
+        "profile",
+        "--scene",
+        "curb-down",
+        "--trajectory",
+        "up-down",
+        "--offset-forward-m",
+        "0.13",
+        "--out",
+        p(&full),
+    ]);
+    assert!(o.status.success(), "{}", err(&o));
+    let text = std::fs::read_to_string(&full).unwrap();
+    let (mut ranges, mut pitch) = (String::from("t_s,range_m\n"), String::from("t_s,pitch_rad\n"));
+    for l in text.lines().skip(1) {
+        let c: Vec<&str> = l.split(',').collect();
+        ranges += &format!("{},{}\n", c[0], c[1]);
+        pitch += &format!("{},{}\n", c[0], c[2]);
+    }
+    let (r, pi) = (dir.path().join("r.csv"), dir.path().join("p.csv"));
+    std::fs::write(&r, ranges).unwrap();
+    std::fs::write(&pi, pitch).unwrap();
+    let (f1, f2) = (dir.path().join("f1.jsonl"), dir.path().join("f2.jsonl"));
+    let o = vcane(&["run", "--source", &format!("csv:{}", p(&full)), "--cue", "none", "--features", p(&f1)]);
+    assert!(o.status.success(), "{}", err(&o));
+    let o = vcane(&[
+        "run",
+        "--source",
+        &format!("csv:{}", p(&r)),
+        "--pitch",
+        &format!("csv:{}", p(&pi)),
+        "--cue",
+        "none",
+        "--features",
+        p(&f2),
+    ]);
+    assert!(o.status.success(), "{}", err(&o));
+    let (a, b) = (std::fs::read_to_string(&f1).unwrap(), std::fs::read_to_string(&f2).unwrap());
+    assert!(!a.is_empty());
+    assert_eq!(a, b, "the same features with the pitch from a second stream");
+    let o = vcane(&["run", "--source", &format!("csv:{}", p(&r)), "--pitch", "gyro:/dev/x", "--cue", "none"]);
+    assert!(!o.status.success() && err(&o).contains("pitch"), "{}", err(&o));
+}

@@ -51,6 +51,11 @@ pub struct RunArgs {
     /// Keep going over bad frames or rows.
     #[arg(long)]
     keep_going: bool,
+    /// A pointing-angle stream for the known-angle tracker: `csv:FILE` (columns `t_s`,
+    /// `pitch_rad`) or `serial:PORT` (a gyro board: lines `P <pitch_rad>`, `R <rate_rad_s>`,
+    /// `Z <pitch_rad>`).
+    #[arg(long, value_name = "SRC")]
+    pitch: Option<String>,
 }
 
 /// Load the configuration file, or the defaults.
@@ -104,7 +109,10 @@ pub fn run(a: RunArgs) -> Result<()> {
         keep_going: a.keep_going,
         wait_for_sensor: a.wait_for_sensor,
     };
-    let source = vcane_pipeline::source::open(&a.source, &opts).map_err(anyhow::Error::msg)?;
+    let mut source = vcane_pipeline::source::open(&a.source, &opts).map_err(anyhow::Error::msg)?;
+    if let Some(p) = &a.pitch {
+        source = Box::new(vcane_pipeline::source::WithPitch::open(source, p).map_err(anyhow::Error::msg)?);
+    }
     let patterns = config.patterns().map_err(anyhow::Error::msg)?;
     let mut sinks = Vec::new();
     for c in &a.cues {

@@ -498,3 +498,196 @@ impl Source for SimCamera {
         true
     }
 }
+
+/// A pointing-angle stream joined to a range source, so the known-angle tracker can run live:
+/// a table of `(t_s, pitch_rad)` (a CSV, interpolated at each sample's time), or a gyro board on
+/// a second serial line. The board's protocol is line-based ASCII: `P <pitch_rad>` (an absolute
+/// pitch, e.g. from an IMU's fusion) or `R <rate_rad_s>` (a rate, integrated by the host between
+/// lines; `Z <pitch_rad>` sets the starting pitch). A pitch older than 200 ms is not used: the
+/// sample then carries no pitch (never an invented one).
+pub struct WithPitch {
+    inner: Box<dyn Source>,
+    feed: PitchFeed,
+}
+
+enum PitchFeed {
+    Table(Vec<(f64, f64)>),
+    Live(
+        std::sync::Arc<std::sync::Mutex<Option<(Instant, f64)>>>,
+        std::sync::Arc<std::sync::atomic::AtomicBool>,
+    ),
+}
+
+/// Parse one gyro line: `Some(Ok(pitch))` for `P`, `Some(Err(rate))` for `R`, with `Z` as an
+/// absolute pitch too; `None` for anything else.
+pub fn parse_gyro_line(line: &str) -> Option<Result<f64, f64>> {
+    let (k, v) = line.trim().split_once(' ')?;
+    let v: f64 = v.trim().parse().ok().filter(|x: &f64| x.is_finite())?;
+    match k {
+        "P" | "Z" => Some(Ok(v)),
+        "R" => Some(Err(v)),
+        _ => None,
+    }
+}
+
+impl WithPitch {
+    /// Join `inner` with the pitch stream `spec` (`csv:FILE` or `serial:PORT`).
+    pub fn open(inner: Box<dyn Source>, spec: &str) -> Result<WithPitch, String> {
+        let (kind, arg) =
+            spec.split_once(':').ok_or(format!("pitch {spec:?}: use csv:FILE or serial:PORT"))?;
+        let feed = match kind {
+            "csv" => {
+                let mut rdr = csv_rows(Path::new(arg))?;
+                rdr.sort_by(|a, b| a.0.total_cmp(&b.0));
+                PitchFeed::Table(rdr)
+            }
+            "serial" => {
+                let mut port = open_port(arg, 115_200)?;
+                let latest = std::sync::Arc::new(std::sync::Mutex::new(None));
+                let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+                let (l2, s2) = (latest.clone(), stop.clone());
+                let path = arg.to_string();
+                std::thread::spawn(move || {
+                    let mut buf = Vec::new();
+                    let mut pitch: Option<f64> = None;
+                    let mut last_rate_at: Option<Instant> = None;
+                    let mut chunk = [0u8; 256];
+                    while !s2.load(std::sync::atomic::Ordering::Relaxed) {
+                        match port.read(&mut chunk) {
+                            Ok(n) if n > 0 => buf.extend_from_slice(&chunk[..n]),
+                            Ok(_) => continue,
+                            Err(e) if e.kind() == std::io::ErrorKind::TimedOut => continue,
+                            Err(e) => {
+                                eprintln!("warning: gyro {path}: {e}");
+                                return;
+                            }
+                        }
+                        while let Some(i) = buf.iter().position(|&b| b == b'\n') {
+                            let line: Vec<u8> = buf.drain(..=i).collect();
+                            let now = Instant::now();
+                            match parse_gyro_line(&String::from_utf8_lossy(&line)) {
+                                Some(Ok(p)) => {
+                                    pitch = Some(p);
+                                    last_rate_at = Some(now);
+                                }
+                                Some(Err(rate)) => {
+                                    if let (Some(p), Some(t)) = (pitch, last_rate_at) {
+                                        pitch = Some(p + rate * (now - t).as_secs_f64());
+                                    }
+                                    last_rate_at = Some(now);
+                                }
+                                None => continue,
+                            }
+                            if let (Some(p), Ok(mut g)) = (pitch, l2.lock()) {
+                                *g = Some((now, p));
+                            }
+                        }
+                        if buf.len() > 4096 {
+                            buf.clear(); // garbage without newlines
+                        }
+                    }
+                });
+                PitchFeed::Live(latest, stop)
+            }
+            _ => return Err(format!("pitch {spec:?}: use csv:FILE or serial:PORT")),
+        };
+        Ok(WithPitch { inner, feed })
+    }
+
+    fn pitch_at(&self, t_s: f64) -> Option<f64> {
+        match &self.feed {
+            PitchFeed::Table(rows) => {
+                let k = rows.partition_point(|r| r.0 < t_s);
+                if rows.get(k).is_some_and(|r| r.0 == t_s) {
+                    return Some(rows[k].1); // the pitch of this very instant
+                }
+                let (a, b) = (rows.get(k.checked_sub(1)?)?, rows.get(k)?);
+                if b.0 - a.0 > 0.2 {
+                    return None; // a gap in the pitch record: no pitch rather than a guess
+                }
+                let u = if b.0 > a.0 { (t_s - a.0) / (b.0 - a.0) } else { 0.0 };
+                Some(a.1 + u * (b.1 - a.1))
+            }
+            PitchFeed::Live(latest, _) => {
+                let g = latest.lock().ok()?;
+                g.filter(|(at, _)| at.elapsed() < Duration::from_millis(200)).map(|(_, p)| p)
+            }
+        }
+    }
+}
+
+/// `(t_s, pitch_rad)` rows of a CSV with those columns.
+fn csv_rows(path: &Path) -> Result<Vec<(f64, f64)>, String> {
+    let text = std::fs::read_to_string(path).map_err(|e| format!("{}: cannot read: {e}", path.display()))?;
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().unwrap_or("").split(',').map(str::trim).collect();
+    let col = |n: &str| {
+        header.iter().position(|h| *h == n).ok_or(format!("{}:1: missing column {n}", path.display()))
+    };
+    let (ct, cp) = (col("t_s")?, col("pitch_rad")?);
+    let mut out = Vec::new();
+    for (i, l) in lines.enumerate() {
+        let cells: Vec<&str> = l.split(',').map(str::trim).collect();
+        let num = |c: usize| cells.get(c).and_then(|v| v.parse::<f64>().ok()).filter(|v| v.is_finite());
+        match (num(ct), num(cp)) {
+            (Some(t), Some(p)) => out.push((t, p)),
+            _ if cells.get(cp).is_some_and(|v| v.is_empty()) => {}
+            _ => return Err(format!("{}:{}: t_s and pitch_rad must be numbers", path.display(), i + 2)),
+        }
+    }
+    Ok(out)
+}
+
+impl Source for WithPitch {
+    fn next(&mut self) -> Step {
+        match self.inner.next() {
+            Step::Sample(mut s) => {
+                s.pitch_rad = self.pitch_at(s.t_s);
+                Step::Sample(s)
+            }
+            other => other,
+        }
+    }
+    fn live(&self) -> bool {
+        self.inner.live()
+    }
+    fn has_pitch(&self) -> bool {
+        true
+    }
+    fn report(&self) -> String {
+        self.inner.report()
+    }
+}
+
+impl Drop for WithPitch {
+    fn drop(&mut self) {
+        if let PitchFeed::Live(_, stop) = &self.feed {
+            stop.store(true, std::sync::atomic::Ordering::Relaxed);
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn gyro_lines() {
+        assert_eq!(parse_gyro_line("P -0.52\n"), Some(Ok(-0.52)));
+        assert_eq!(parse_gyro_line("R 0.3"), Some(Err(0.3)));
+        assert_eq!(parse_gyro_line("Z 0"), Some(Ok(0.0)));
+        assert_eq!(parse_gyro_line("P nan"), None);
+        assert_eq!(parse_gyro_line("hello"), None);
+    }
+
+    #[test]
+    fn pitch_table_interpolates_and_leaves_gaps_empty() {
+        let w = WithPitch {
+            inner: Box::new(VecSource::new(vec![], false)),
+            feed: PitchFeed::Table(vec![(0.0, 0.0), (0.1, 0.1), (1.0, 1.0)]),
+        };
+        assert!((w.pitch_at(0.05).unwrap() - 0.05).abs() < 1e-12);
+        assert_eq!(w.pitch_at(0.5), None, "0.9 s gap");
+        assert_eq!(w.pitch_at(2.0), None);
+    }
+}
