@@ -9,6 +9,17 @@ use vcane_sim::{
 
 use crate::plot::{Chart, Series, Style, colors, render_svg};
 
+/// A chart of range against time.
+fn range_chart(title: &str, series: Vec<Series>) -> Chart {
+    Chart {
+        title: title.to_string(),
+        x_label: "time (s)".into(),
+        y_label: "range (m)".into(),
+        series,
+        y_range: None,
+    }
+}
+
 /// Chart of a simulated profile against time: measured ranges, true range, true transitions.
 pub fn profile_chart(title: &str, profile: &Profile) -> Chart {
     let measured = profile.samples.iter().map(|s| (s.t_s, s.measured.range_m.unwrap_or(f64::NAN))).collect();
@@ -31,13 +42,7 @@ pub fn profile_chart(title: &str, profile: &Profile) -> Chart {
             series.push(Series::new(name, marks, Style::VerticalMarks, color));
         }
     }
-    Chart {
-        title: title.to_string(),
-        x_label: "time (s)".into(),
-        y_label: "range (m)".into(),
-        series,
-        y_range: None,
-    }
+    range_chart(title, series)
 }
 
 /// Chart of a design: range step (Eq 3) and quantisation sigma (Eq 12) against distance.
@@ -95,15 +100,9 @@ pub fn figure1() -> Result<Figure1, String> {
     let mut pitch_deg = Vec::new();
     for (k, name) in ["fig1-wall", "fig1-step", "fig1-dropoff"].iter().enumerate() {
         let scene: Scene = library::builtin(name).map_err(|e| e.to_string())?;
-        let d = scene.device;
         // 6 deg/s sampled at 10 Hz: 0.6 deg a sample.
-        let cfg = MotionConfig::ideal(
-            d.wrist_height_m,
-            d.pitch_start_deg.to_radians(),
-            d.pitch_end_deg.to_radians(),
-            6f64.to_radians(),
-        );
-        let motion = Motion::new(cfg)?;
+        let motion =
+            Motion::new(MotionConfig::for_scene(&scene, 6f64.to_radians(), vcane_sim::Trajectory::Up))?;
         let sampling = SamplingConfig { rate_hz: 10.0, max_range_m: 20.0, ..Default::default() };
         let p = simulate(&scene, &motion, &sampling, &NoiseConfig::EXACT)?;
         if k == 0 {
@@ -170,13 +169,7 @@ pub fn detection_chart(
             colors::GREEN,
         ));
     }
-    Chart {
-        title: title.to_string(),
-        x_label: "time (s)".into(),
-        y_label: "range (m)".into(),
-        series,
-        y_range: None,
-    }
+    range_chart(title, series)
 }
 
 #[cfg(test)]

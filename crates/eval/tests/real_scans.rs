@@ -137,28 +137,33 @@ fn run(scans: &[Vec<RangeSample>], st: &mut Stats) {
     }
 }
 
+/// Print the measured figures and assert them (`min_recall` of the clear jumps).
+fn check(name: &str, st: &Stats, min_recall: f64) {
+    eprintln!(
+        "{name}: {} scans, RMS normalised innovation on tracked beams {:.2}, clear jumps {} found {:.1}%, \
+         features per beam {:.3}, at corners or jumps {:.1}%",
+        st.scans,
+        st.rms_normalised(),
+        st.big_jumps,
+        100.0 * st.jump_recall(),
+        st.features_per_beam(),
+        100.0 * st.precision()
+    );
+    assert!(st.rms_normalised() < 1.6, "{name}: residuals {:.2} sigma", st.rms_normalised());
+    assert!(st.jump_recall() >= min_recall, "{name}: jump recall {:.3}", st.jump_recall());
+    assert!(st.features_per_beam() < 0.15, "{name}: {:.3} features per beam", st.features_per_beam());
+    assert!(st.precision() >= 0.9, "{name}: {:.3} of features at corners or jumps", st.precision());
+}
+
 #[test]
 fn carmen_logs_walls_fit_and_jumps_are_found() {
     let Some(dir) = data_dir() else { return };
-    for (name, min_recall) in [("intel-corrected.log.gz", 0.9), ("aces-corrected.log.gz", 0.9)] {
+    for name in ["intel-corrected.log.gz", "aces-corrected.log.gz"] {
         let scans = vcane_io::scans::read_carmen(&dir.join(name), 49.9).unwrap();
         assert!(scans.len() > 400, "{name}: {} scans", scans.len());
         let mut st = Stats::default();
         run(&scans, &mut st);
-        eprintln!(
-            "{name}: {} scans, RMS normalised innovation on tracked beams {:.2}, clear jumps {} found {:.1}%, \
-             features per beam {:.3}, at corners or jumps {:.1}%",
-            st.scans,
-            st.rms_normalised(),
-            st.big_jumps,
-            100.0 * st.jump_recall(),
-            st.features_per_beam(),
-            100.0 * st.precision()
-        );
-        assert!(st.rms_normalised() < 1.6, "{name}: residuals {:.2} sigma", st.rms_normalised());
-        assert!(st.jump_recall() >= min_recall, "{name}: jump recall {:.3}", st.jump_recall());
-        assert!(st.features_per_beam() < 0.15, "{name}: {:.3} features per beam", st.features_per_beam());
-        assert!(st.precision() >= 0.9, "{name}: {:.3} of features at corners or jumps", st.precision());
+        check(name, &st, 0.9);
     }
 }
 
@@ -171,18 +176,6 @@ fn kam3k_scans_walls_fit_and_jumps_are_found() {
         assert_eq!(scan.len(), 541);
         let mut st = Stats::default();
         run(&[scan], &mut st);
-        eprintln!(
-            "{name}: RMS normalised innovation {:.2}, clear jumps {} found {:.1}%, features per beam {:.3}, \
-             at corners or jumps {:.1}%",
-            st.rms_normalised(),
-            st.big_jumps,
-            100.0 * st.jump_recall(),
-            st.features_per_beam(),
-            100.0 * st.precision()
-        );
-        assert!(st.rms_normalised() < 1.6, "{name}: residuals {:.2} sigma", st.rms_normalised());
-        assert!(st.jump_recall() >= 0.8, "{name}: jump recall {:.3}", st.jump_recall());
-        assert!(st.features_per_beam() < 0.15, "{name}");
-        assert!(st.precision() >= 0.9, "{name}: {:.3} of features at corners or jumps", st.precision());
+        check(name, &st, 0.8);
     }
 }

@@ -119,6 +119,20 @@ impl MotionConfig {
         }
     }
 
+    /// An ideal pivot (about the sensor itself, steady) over the pitch range a scene suggests.
+    pub fn for_scene(scene: &crate::Scene, omega_rad_s: f64, trajectory: Trajectory) -> Self {
+        let d = scene.device;
+        let mut cfg = MotionConfig::ideal(
+            d.wrist_height_m,
+            d.pitch_start_deg.to_radians(),
+            d.pitch_end_deg.to_radians(),
+            omega_rad_s,
+        );
+        cfg.hand.wrist_x_m = d.wrist_x_m;
+        cfg.trajectory = trajectory;
+        cfg
+    }
+
     /// Check the ranges of every field.
     pub fn validate(&self) -> Result<(), String> {
         let deg_s = self.omega_rad_s.to_degrees();

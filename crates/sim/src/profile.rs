@@ -371,15 +371,8 @@ mod tests {
         // Every built-in scene: each transition's index is the first sample on the new surface.
         for name in library::names() {
             let scene = library::builtin(name).unwrap();
-            let d = scene.device;
-            let mut cfg = MotionConfig::ideal(
-                d.wrist_height_m,
-                d.pitch_start_deg.to_radians(),
-                d.pitch_end_deg.to_radians(),
-                10f64.to_radians(),
-            );
-            cfg.trajectory = Trajectory::UpDown;
-            let m = Motion::new(cfg).unwrap();
+            let m =
+                Motion::new(MotionConfig::for_scene(&scene, 10f64.to_radians(), Trajectory::UpDown)).unwrap();
             let p = simulate(&scene, &m, &SamplingConfig::default(), &NoiseConfig::EXACT).unwrap();
             assert!(!p.transitions.is_empty() || name == "wall-near", "{name} has no transitions");
             for t in &p.transitions {
@@ -415,15 +408,7 @@ mod tests {
     fn curb_and_dropoff_have_the_expected_kinds() {
         let kinds = |name: &str, traj: Trajectory| {
             let scene = library::builtin(name).unwrap();
-            let d = scene.device;
-            let mut cfg = MotionConfig::ideal(
-                d.wrist_height_m,
-                d.pitch_start_deg.to_radians(),
-                d.pitch_end_deg.to_radians(),
-                7f64.to_radians(),
-            );
-            cfg.trajectory = traj;
-            let m = Motion::new(cfg).unwrap();
+            let m = Motion::new(MotionConfig::for_scene(&scene, 7f64.to_radians(), traj)).unwrap();
             let p = simulate(&scene, &m, &SamplingConfig::default(), &NoiseConfig::EXACT).unwrap();
             p.transitions.iter().filter(|t| t.hazard).map(|t| t.kind).collect::<Vec<_>>()
         };
