@@ -107,3 +107,49 @@ fn unknown_ports_and_models_are_clear_errors() {
     assert!(!out.status.success());
     assert!(String::from_utf8_lossy(&out.stderr).contains("unknown kind"));
 }
+
+#[test]
+fn wait_for_sensor_survives_a_stall_and_records_fault_and_recovery() {
+    let (mut master, slave) = TTYPort::pair().expect("a pty pair");
+    let path = slave.name().expect("the slave has a path");
+    let dir = tempfile::tempdir().unwrap();
+    let rec = dir.path().join("s.jsonl");
+    let child = Command::new(env!("CARGO_BIN_EXE_vcane"))
+        .args([
+            "run",
+            "--source",
+            &format!("tfluna:{path}"),
+            "--cue",
+            "none",
+            "--record",
+            rec.to_str().unwrap(),
+            "--wait-for-sensor",
+            "--duration-s",
+            "1.0",
+        ])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(Duration::from_millis(150));
+    let burst = |m: &mut TTYPort, n: usize| {
+        for _ in 0..n {
+            m.write_all(&encode(120, 800, T25)).unwrap();
+            m.flush().unwrap();
+            std::thread::sleep(Duration::from_millis(10));
+        }
+    };
+    burst(&mut master, 30);
+    std::thread::sleep(Duration::from_millis(500)); // stall
+    burst(&mut master, 30);
+    // Then silence: the run ends after --duration-s without data, cleanly.
+    let out = child.wait_with_output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{err}");
+    assert!(err.contains("sensor fault"), "{err}");
+    let text = std::fs::read_to_string(&rec).unwrap();
+    let fault = text.lines().position(|l| l.contains("\"rec\":\"fault\"")).expect("a fault record");
+    let back = text.lines().position(|l| l.contains("\"rec\":\"recovered\"")).expect("a recovery record");
+    assert!(fault < back);
+    assert!(text.lines().skip(back).any(|l| l.contains("\"rec\":\"sample\"")), "samples after the recovery");
+}
