@@ -86,7 +86,7 @@ pub fn build_tracker(
         TrackerConfig {
             noise,
             gate_probability: gate,
-            confirm_gate_probability: gate.max(0.999),
+            confirm_gate_probability: gate.max(CONFIRM),
             rule: rule.rule(),
             max_gap_samples: 2,
             cusum: Cusum { drift: 1.0, threshold: 6.0, clip: 4.0 },
@@ -218,3 +218,7 @@ pub fn standard_detectors() -> Vec<NamedDetector> {
         },
     ]
 }
+
+
+/// The gate the sample after a candidate must fail too.
+const CONFIRM: f64 = 0.999;
