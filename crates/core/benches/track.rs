@@ -29,7 +29,7 @@ fn cfg(rule: DecisionRule) -> TrackerConfig {
         confirm_gate_probability: 0.999,
         rule,
         max_gap_samples: 2,
-        cusum: Cusum { drift: 1.0, threshold: 6.0, clip: 4.0 },
+        cusum: Cusum::DEFAULT,
     }
 }
 

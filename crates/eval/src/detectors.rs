@@ -89,7 +89,7 @@ pub fn build_tracker(
             confirm_gate_probability: gate.max(CONFIRM),
             rule: rule.rule(),
             max_gap_samples: 2,
-            cusum: Cusum { drift: 1.0, threshold: 6.0, clip: 4.0 },
+            cusum: Cusum::DEFAULT,
         },
     )
 }
@@ -218,7 +218,6 @@ pub fn standard_detectors() -> Vec<NamedDetector> {
         },
     ]
 }
-
 
 /// The gate the sample after a candidate must fail too.
 const CONFIRM: f64 = 0.999;

@@ -263,7 +263,7 @@ impl Config {
                 confirm_gate_probability: t.gate.max(0.999),
                 rule,
                 max_gap_samples: 2,
-                cusum: Cusum { drift: 1.0, threshold: 6.0, clip: 4.0 },
+                cusum: Cusum::DEFAULT,
             },
         ))
     }

@@ -224,6 +224,9 @@ pub struct Cusum {
 impl Cusum {
     /// No drift test.
     pub const OFF: Cusum = Cusum { drift: 0.0, threshold: 0.0, clip: 0.0 };
+    /// The tuned test (`vcane eval`): allowance 1 sigma, threshold 4 sigma, at most 4 sigma a
+    /// sample.
+    pub const DEFAULT: Cusum = Cusum { drift: 1.0, threshold: 4.0, clip: 4.0 };
 }
 
 #[derive(Clone, Copy, Debug)]
