@@ -47,8 +47,9 @@ pub struct DetectArgs {
     /// Decision rule.
     #[arg(long, value_enum, default_value_t = RuleArg::Confirm)]
     rule: RuleArg,
-    /// Gate probability: a sample on the tracked plane passes with this probability (the
-    /// paper's 0.99). With `confirm`, the sample after a candidate must fail a 0.999 gate too.
+    /// Gate probability: a sample on the tracked plane passes with this probability [default:
+    /// 0.985 with `confirm`, where the sample after a candidate must fail a 0.999 gate too;
+    /// the paper's 0.99 with `paper`].
     #[arg(long, value_name = "P")]
     gate: Option<f64>,
     /// Observation noise: `camera` (Eq 12 for the sensor given by the sensor options, the
@@ -119,7 +120,10 @@ pub fn run(a: DetectArgs) -> Result<()> {
         RuleArg::Confirm => DecisionRuleChoice::Confirm,
         RuleArg::Paper => DecisionRuleChoice::FirstFailure,
     };
-    let gate = a.gate.unwrap_or(0.99);
+    let gate = a.gate.unwrap_or(match a.rule {
+        RuleArg::Confirm => 0.985,
+        RuleArg::Paper => 0.99,
+    });
     if !(gate > 0.5 && gate < 1.0) {
         bail!("--gate {gate} must be between 0.5 and 1");
     }

@@ -211,7 +211,7 @@ pub fn standard_detectors() -> Vec<NamedDetector> {
             spec: |h| DetectorSpec::Tracker {
                 model: ModelChoice::KnownAngle,
                 rule: DecisionRuleChoice::Confirm,
-                gate: 0.99,
+                gate: 0.985,
                 process_noise: 0.002,
                 offset_forward_m: h.nominal_offset_m(),
             },

@@ -6,7 +6,7 @@
 //! [tracker]
 //! model = "auto"            # auto | known-angle | range-only | gamma-free
 //! rule = "confirm"          # confirm | paper
-//! gate = 0.99               # gate probability
+//! gate = 0.985              # gate probability (0.99 is the paper's)
 //! noise = "camera"          # camera (Eq 12 of the prototype) | const:SIGMA_M[,REL]
 //! offset_forward_m = 0.13   # sensor ahead of the wrist axis
 //! tremor_deg = 0.3          # range-only: hand tremor allowed
@@ -54,7 +54,7 @@ impl Default for TrackerSettings {
         TrackerSettings {
             model: "auto".into(),
             rule: "confirm".into(),
-            gate: 0.99,
+            gate: 0.985,
             noise: "camera".into(),
             offset_forward_m: 0.13,
             tremor_deg: 0.3,
@@ -278,7 +278,7 @@ mod tests {
         let text = Config::defaults_toml();
         assert!(text.contains("[cue.patterns]") && text.contains("jump_farther"));
         assert_eq!(Config::from_toml(&text, "c.toml").unwrap(), Config::default());
-        let bad = text.replace("gate = 0.99", "gate = \"high\"");
+        let bad = text.replace("gate = 0.985", "gate = \"high\"");
         let e = Config::from_toml(&bad, "c.toml").unwrap_err();
         assert!(e.starts_with("c.toml:") && e.contains("gate") || e.contains("invalid type"), "{e}");
         let e = Config::from_toml("[cue.patterns]\ncrease = []\n", "c.toml").unwrap_err();
