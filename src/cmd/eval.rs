@@ -12,7 +12,7 @@ use vcane_eval::suite::{HandClass, RunResult, SensorClass, Summary, evaluate, su
 use crate::args::parse_list;
 
 /// Run the feature-detection suite: built-in scenes x trajectories (up, up-down) x angular
-/// speeds x sensors (camera at 15 and 30 Hz, lidar at 100 Hz) x seeds, for a real hand (sensor
+/// speeds x sensors (camera at 15, 30 and 50 Hz, lidar at 100 Hz) x seeds, for a real hand (sensor
 /// 8-18 cm ahead of the wrist, tremor, +-20% speed, gyro drift, 0.4% spurious returns, 1%
 /// dropouts) and the paper's lab conditions; every detector is scored against the truth.
 ///

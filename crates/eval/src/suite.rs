@@ -22,26 +22,30 @@ pub enum SensorClass {
     Camera15,
     /// The same at 30 Hz.
     Camera30,
+    /// The same at 50 Hz (a fast camera).
+    Camera50,
     /// A 1-D lidar at 100 Hz, 1 cm + 0.5 % noise.
     Lidar100,
 }
 
 impl SensorClass {
     /// All of them.
-    pub const ALL: [SensorClass; 3] = [SensorClass::Camera15, SensorClass::Camera30, SensorClass::Lidar100];
+    pub const ALL: [SensorClass; 4] =
+        [SensorClass::Camera15, SensorClass::Camera30, SensorClass::Camera50, SensorClass::Lidar100];
 
     /// Sample rate, hertz.
     pub fn rate_hz(self) -> f64 {
         match self {
             SensorClass::Camera15 => 15.0,
             SensorClass::Camera30 => 30.0,
+            SensorClass::Camera50 => 50.0,
             SensorClass::Lidar100 => 100.0,
         }
     }
 
     fn range_noise(self) -> RangeNoise {
         match self {
-            SensorClass::Camera15 | SensorClass::Camera30 => {
+            SensorClass::Camera15 | SensorClass::Camera30 | SensorClass::Camera50 => {
                 RangeNoise::Camera { sensor: Sensor::PROTOTYPE, sigma_px: 0.25, quantise: false }
             }
             SensorClass::Lidar100 => RangeNoise::Lidar { sigma_m: 0.01, relative: 0.005 },
@@ -51,7 +55,9 @@ impl SensorClass {
     /// The noise model a detector configured for this sensor uses (Eq 12 for the camera).
     pub fn observation_noise(self) -> ObservationNoise {
         match self {
-            SensorClass::Camera15 | SensorClass::Camera30 => ObservationNoise::eq12(Sensor::PROTOTYPE),
+            SensorClass::Camera15 | SensorClass::Camera30 | SensorClass::Camera50 => {
+                ObservationNoise::eq12(Sensor::PROTOTYPE)
+            }
             SensorClass::Lidar100 => ObservationNoise::Constant { sigma_m: 0.01, relative: 0.005 },
         }
     }
@@ -61,6 +67,7 @@ impl SensorClass {
         match self {
             SensorClass::Camera15 => "camera-15Hz",
             SensorClass::Camera30 => "camera-30Hz",
+            SensorClass::Camera50 => "camera-50Hz",
             SensorClass::Lidar100 => "lidar-100Hz",
         }
     }
