@@ -30,6 +30,7 @@ fn cfg(rule: DecisionRule) -> TrackerConfig {
         rule,
         max_gap_samples: 2,
         cusum: Cusum::DEFAULT,
+        max_feature_range_m: f64::INFINITY,
     }
 }
 

@@ -90,6 +90,11 @@ pub fn build_tracker(
             rule: rule.rule(),
             max_gap_samples: 2,
             cusum: Cusum::DEFAULT,
+            max_feature_range_m: if model == ModelChoice::RangeOnly {
+                RANGE_ONLY_MAX_M
+            } else {
+                f64::INFINITY
+            },
         },
     )
 }
@@ -221,3 +226,7 @@ pub fn standard_detectors() -> Vec<NamedDetector> {
 
 /// The gate the sample after a candidate must fail too.
 const CONFIRM: f64 = 0.999;
+
+/// Farthest edge the range-only model reports, metres: the design's Dmax (beyond it one pixel
+/// spans more than 10 cm, and a floor seen that far is at a grazing angle).
+pub const RANGE_ONLY_MAX_M: f64 = 3.0;

@@ -264,6 +264,11 @@ impl Config {
                 rule,
                 max_gap_samples: 2,
                 cusum: Cusum::DEFAULT,
+                max_feature_range_m: if matches!(model, AnyModel::RangeOnly(_)) {
+                    3.0
+                } else {
+                    f64::INFINITY
+                },
             },
         ))
     }

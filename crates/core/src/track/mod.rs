@@ -207,6 +207,10 @@ pub struct TrackerConfig {
     /// declared when `g` exceeds `threshold`, at the sample where `g` last left zero.
     /// A threshold of 0 disables it.
     pub cusum: Cusum,
+    /// Edges farther than this (both sides of them) are tracked across silently, not reported:
+    /// beyond the cane's working range a range-only model sees the floor at a grazing angle, where
+    /// tremor and noise swamp the profile's shape. `f64::INFINITY` reports everything.
+    pub max_feature_range_m: f64,
 }
 
 /// Parameters of the crease drift test.
@@ -358,6 +362,11 @@ impl<M: PlaneModel> Tracker<M> {
         self.history.push(c);
     }
 
+    /// Whether an edge at this candidate is within the range where features are reported.
+    fn reportable(&self, c: &Candidate) -> bool {
+        c.z_m.min(c.predicted_m) <= self.cfg.max_feature_range_m
+    }
+
     /// Process one sample (samples must come in time order).
     pub fn push(&mut self, s: &RangeSample) -> Step {
         let index = self.next_index;
@@ -428,8 +437,10 @@ impl<M: PlaneModel> Tracker<M> {
                     let p = self.cfg.cusum;
                     let hit = self.up.add(e, &this, &p).or(self.down.add(-e, &this, &p));
                     if let Some(start) = hit {
-                        step.feature = Some(feature(&start, index, s.t_s, FeatureKind::Crease));
-                        step.status = Status::Decided;
+                        if self.reportable(&start) {
+                            step.feature = Some(feature(&start, index, s.t_s, FeatureKind::Crease));
+                            step.status = Status::Decided;
+                        }
                         let h = self.history;
                         self.restart(h.since(start.index));
                     }
@@ -457,8 +468,12 @@ impl<M: PlaneModel> Tracker<M> {
             (DecisionRule::Confirm, Some(c)) => {
                 let c_pos = c.pitch_rad.unwrap_or(c.index as f64);
                 let kind = kind_confirmed(&c, c_pos, nu, pos, self.last_pos);
-                step.feature = Some(feature(&c, index, s.t_s, kind));
-                step.status = Status::Decided;
+                if self.reportable(&c) {
+                    step.feature = Some(feature(&c, index, s.t_s, kind));
+                    step.status = Status::Decided;
+                } else {
+                    step.status = Status::Initialising;
+                }
                 self.restart([c, this]);
             }
         }

@@ -11,6 +11,7 @@ fn cfg(rule: DecisionRule) -> TrackerConfig {
         rule,
         max_gap_samples: 2,
         cusum: Cusum::OFF,
+        max_feature_range_m: f64::INFINITY,
     }
 }
 
