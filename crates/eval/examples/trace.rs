@@ -43,5 +43,14 @@ fn main() {
             st.status,
             st.feature.map_or(String::new(), |f| format!("FEATURE {:?} at {}", f.kind, f.index))
         );
+        if let vcane_core::track::AnyModel::RangeOnly(m) = t.model() {
+            let (w, v) = m.step_estimate();
+            let long = m.long_run_step().map(|l| (l.to_degrees() * 1e4).round() / 1e4);
+            println!(
+                "      step {:.4} deg +- {:.4}, long-run {long:?}",
+                w.to_degrees(),
+                v.sqrt().to_degrees()
+            );
+        }
     }
 }

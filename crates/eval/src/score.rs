@@ -87,6 +87,8 @@ pub struct RunScore {
     pub hazards: Vec<HazardResult>,
     /// Features matching no transition.
     pub false_alarms: u32,
+    /// The sample index at which each false feature was decided.
+    pub false_alarm_indices: Vec<u64>,
     /// Features matching a neutral transition.
     pub neutral: u32,
     /// Extra features on an already matched hazard.
@@ -182,6 +184,7 @@ pub fn score(truth: &[Transition], features: &[Feature], rate_hz: f64, samples: 
                     out.neutral += 1;
                 } else {
                     out.false_alarms += 1;
+                    out.false_alarm_indices.push(d);
                 }
             }
         }

@@ -334,6 +334,11 @@ impl<M: PlaneModel> Tracker<M> {
         &self.cfg
     }
 
+    /// The plane model (for diagnostics).
+    pub fn model(&self) -> &M {
+        &self.model
+    }
+
     /// Start a new track from the given samples (oldest first).
     fn restart(&mut self, samples: impl IntoIterator<Item = Candidate>) {
         self.model.reset();

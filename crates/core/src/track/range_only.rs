@@ -15,6 +15,12 @@
 //! a bank of [`BANK`] EKFs (iterated, for the strong curvature in `psi`) spread over the
 //! plausible angles, weighted by how well each predicts; the prediction handed to the gate is the
 //! bank's mixture (mean and variance), so an ambiguous young track does not raise false alarms.
+//!
+//! The angular step is the hand's, not the surface's: tracks that fix it well teach a long-run
+//! step, and a new track starts from that one when the last track ended where the step was
+//! poorly observed (a wall seen head-on, a turnaround, where it collapses towards zero). Once the
+//! hand is known, a bank whose hypotheses drift apart by more than `LOST` (8 %) of the range stops
+//! predicting, so the tracker starts again instead of accepting anything inside a huge gate.
 
 use nalgebra::{Matrix3, Vector3};
 
@@ -22,6 +28,18 @@ use super::{PlaneModel, Prediction};
 
 /// Number of hypotheses in the bank.
 pub const BANK: usize = 7;
+
+/// Relative uncertainty of the step below which a track teaches the long-run speed.
+const SPEED_PINNED: f64 = 0.1;
+/// Weight of each such sample in the long-run speed.
+const SPEED_GAIN: f64 = 0.05;
+/// Relative uncertainty of the long-run speed when a track starts from it (the hand's speed
+/// varies by about 20 % within a sweep).
+const SPEED_SPREAD: f64 = 0.25;
+
+/// Spread of the prediction, relative to range, beyond which the track is lost (measured on
+/// `vcane eval`: 5 % restarts too often, 13 % keeps lost tracks).
+const LOST: f64 = 0.08;
 
 /// One hypothesis of the bank.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -60,6 +78,9 @@ pub struct RangeOnly {
     ready: bool,
     omega: f64,
     omega_var: f64,
+    /// The hand's long-run angular step per sample, learned from tracks that fix it well.
+    speed: f64,
+    speed_known: bool,
     /// Sensor ahead of the pivot along the beam, metres.
     pub offset_forward_m: f64,
     /// RMS angle noise per sample from hand tremor, radians.
@@ -87,10 +108,22 @@ impl RangeOnly {
             ready: false,
             omega: omega0,
             omega_var: omega0 * omega0,
+            speed: omega0,
+            speed_known: false,
             offset_forward_m,
             tremor_rad,
             rate_noise,
         }
+    }
+
+    /// The angular step of the current track: estimate and variance, radians per sample.
+    pub fn step_estimate(&self) -> (f64, f64) {
+        (self.omega, self.omega_var)
+    }
+
+    /// The hand's long-run angular step, radians per sample, once a track has fixed it.
+    pub fn long_run_step(&self) -> Option<f64> {
+        self.speed_known.then_some(self.speed)
     }
 
     /// Predicted range and its gradient for a state.
@@ -112,6 +145,12 @@ impl RangeOnly {
 
 impl PlaneModel for RangeOnly {
     fn reset(&mut self) {
+        // A new track starts from the hand's long-run speed: the last track may have ended where
+        // its step was poorly observed (a wall seen head-on, a turnaround).
+        if self.speed_known && self.omega_var > (SPEED_PINNED * self.omega) * (SPEED_PINNED * self.omega) {
+            self.omega = self.speed;
+            self.omega_var = (SPEED_SPREAD * self.speed) * (SPEED_SPREAD * self.speed);
+        }
         self.first = None;
         self.ready = false;
         self.bank = [DEAD; BANK];
@@ -193,16 +232,24 @@ impl PlaneModel for RangeOnly {
             return None;
         }
         let m = mean / wsum;
-        Some(Prediction { range_m: m, variance_m2: (second / wsum - m * m).max(0.0) })
+        let var = (second / wsum - m * m).max(0.0);
+        // A bank whose hypotheses have drifted this far apart no longer knows the surface: a
+        // gate that wide would accept anything. Start again (silently; it is not an edge). A
+        // first track, before the hand's step is known, may be that wide while it learns it.
+        if self.speed_known && var > (LOST * m) * (LOST * m) {
+            return None;
+        }
+        Some(Prediction { range_m: m, variance_m2: var })
     }
 
     fn correct(&mut self, z_m: f64, r_m2: f64) -> f64 {
-        let mut total = 0.0;
-        for k in 0..BANK {
+        // Log-likelihood of the reading under each hypothesis: a reading far from every one of
+        // them (yet inside the mixture's gate) must not underflow every weight to zero.
+        let mut log_lik = [f64::NEG_INFINITY; BANK];
+        for (k, ll) in log_lik.iter_mut().enumerate() {
             let Some(Prior { x: xp, p: pp, grad, h, s }) = self.bank[k].prior.take() else { continue };
-            // Likelihood of the reading under this hypothesis.
             let nu = z_m - h;
-            let lik = libm::exp(-0.5 * nu * nu / (s + r_m2)) / libm::sqrt(s + r_m2);
+            *ll = -0.5 * nu * nu / (s + r_m2) - 0.5 * libm::log(s + r_m2);
             // Iterated EKF: re-linearise at the updated state.
             let (mut x, mut g, mut hx) = (xp, grad, h);
             let mut gain = Vector3::zeros();
@@ -225,11 +272,15 @@ impl PlaneModel for RangeOnly {
             let hyp = &mut self.bank[k];
             hyp.x = x;
             hyp.p = 0.5 * (p + p.transpose());
-            hyp.w *= lik;
+        }
+        let best = log_lik.iter().fold(f64::NEG_INFINITY, |a, &b| a.max(b));
+        let mut total = 0.0;
+        for (hyp, ll) in self.bank.iter_mut().zip(log_lik) {
+            hyp.w = if ll.is_finite() { hyp.w * libm::exp(ll - best) } else { 0.0 };
             total += hyp.w;
         }
         if !(total > 0.0) {
-            // Every hypothesis found the reading impossible: keep the bank as it was.
+            // No hypothesis was predicting (or the reading was not finite).
             return z_m;
         }
         let (mut est, mut omega, mut omega_var) = (0.0, 0.0, 0.0);
@@ -247,6 +298,12 @@ impl PlaneModel for RangeOnly {
         }
         self.omega = omega;
         self.omega_var = omega_var + (self.rate_noise * omega) * (self.rate_noise * omega);
+        // Learn the long-run speed only where this track pins the step down.
+        if omega_var < (SPEED_PINNED * omega) * (SPEED_PINNED * omega) {
+            self.speed =
+                if self.speed_known { self.speed + SPEED_GAIN * (omega - self.speed) } else { omega };
+            self.speed_known = true;
+        }
         est
     }
 
@@ -292,6 +349,56 @@ mod tests {
             assert!(nis < 16.0, "{i}: nis {nis}");
             m.correct(d(i), r);
         }
+    }
+
+    #[test]
+    fn a_new_track_starts_from_the_long_run_step_when_the_last_one_lost_it() {
+        let (w, r) = (0.008f64, 1e-6);
+        let mut m = RangeOnly::new(0.0, 0.0, 0.02, 0.01);
+        // A floor seen at a steep angle fixes the step well.
+        let d = |i: usize| 1.0 / (1.0 + w * i as f64).cos();
+        for i in 0..2 {
+            m.init(None, d(i), r);
+        }
+        for i in 2..60 {
+            m.predict(None).unwrap();
+            m.correct(d(i), r);
+        }
+        let learned = m.long_run_step().expect("the floor fixes the step");
+        assert!((learned - w).abs() < 0.2 * w, "{learned} vs {w}");
+        // A wall seen head-on by a hand that has (nearly) stopped: a flat profile, the step
+        // unobservable; the next track must not inherit what this one made of it.
+        m.reset();
+        for _ in 0..2 {
+            m.init(None, 2.0, r);
+        }
+        for _ in 2..40 {
+            m.predict(None).unwrap();
+            m.correct(2.0, r);
+        }
+        m.reset();
+        let (start, var) = m.step_estimate();
+        assert!((start - learned).abs() < 0.05 * learned, "{start} vs {learned}");
+        assert!(var.sqrt() > 0.1 * learned, "the start keeps an honest spread: {var}");
+    }
+
+    #[test]
+    fn a_bank_spread_wider_than_lost_stops_predicting_once_the_hand_is_known() {
+        // A steep floor and a step known only to 100 %: the hypotheses disagree by ~10 % of range.
+        let (psi0, w, r) = (1.2f64, 0.05f64, 1e-6);
+        let start = |known: bool| {
+            let mut m = RangeOnly::new(0.0, 0.0, 0.02, w);
+            m.speed_known = known;
+            m.init(None, 1.0 / psi0.cos(), r);
+            m.init(None, 1.0 / (psi0 + 0.3 * w).cos(), r);
+            m.predict(None)
+        };
+        // Before any track has taught the hand's speed, a wide first track must be allowed to
+        // learn it...
+        let p = start(false).expect("an untaught bank predicts");
+        assert!(p.variance_m2.sqrt() > LOST * p.range_m, "{p:?}");
+        // ...afterwards a bank that wide has lost the surface and says so.
+        assert_eq!(start(true), None);
     }
 
     #[test]
