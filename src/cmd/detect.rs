@@ -8,7 +8,7 @@ use clap::{Args, ValueEnum};
 use vcane_core::track::{Feature, ObservationNoise};
 use vcane_eval::detectors::{DecisionRuleChoice, ModelChoice, build_tracker};
 
-use crate::args::{SensorArgs, parse_list};
+use crate::args::SensorArgs;
 
 #[derive(Clone, Copy, Debug, ValueEnum)]
 pub enum ModelArg {
@@ -83,21 +83,11 @@ pub struct DetectArgs {
 }
 
 pub fn parse_noise(text: &str, sensor: &SensorArgs) -> Result<ObservationNoise> {
-    if text == "camera" {
-        let s = sensor.sensor();
+    let s = sensor.sensor();
+    if text.trim() == "camera" {
         s.validate().map_err(|e| anyhow::anyhow!("--noise camera: {e}"))?;
-        return Ok(ObservationNoise::eq12(s));
     }
-    if let Some(p) = text.strip_prefix("const:") {
-        let v = parse_list(p).map_err(|e| anyhow::anyhow!("--noise {text}: {e}"))?;
-        let sigma_m = *v.first().ok_or_else(|| anyhow::anyhow!("--noise {text}: missing SIGMA_M"))?;
-        let relative = v.get(1).copied().unwrap_or(0.0);
-        if !(sigma_m > 0.0 && relative >= 0.0) {
-            bail!("--noise {text}: SIGMA_M must be positive and REL non-negative");
-        }
-        return Ok(ObservationNoise::Constant { sigma_m, relative });
-    }
-    bail!("--noise {text}: use camera or const:SIGMA_M[,REL]")
+    vcane_core::track::tuned::parse_noise(text, s).map_err(|e| anyhow::anyhow!("--noise {text}: {e}"))
 }
 
 pub fn run(a: DetectArgs) -> Result<()> {

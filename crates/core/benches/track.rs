@@ -4,6 +4,7 @@
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use std::hint::black_box;
 use vcane_core::RangeSample;
+use vcane_core::track::tuned;
 use vcane_core::track::{
     AnyModel, Cusum, DecisionRule, GammaFree, KnownAngle, ObservationNoise, RangeOnly, Tracker, TrackerConfig,
 };
@@ -54,7 +55,12 @@ fn bench(c: &mut Criterion) {
         ),
         (
             "range-only+confirm",
-            AnyModel::RangeOnly(RangeOnly::new(0.0, 0.005, 0.02, 0.01)),
+            AnyModel::RangeOnly(RangeOnly::new(
+                0.0,
+                0.005,
+                tuned::RANGE_ONLY_RATE_NOISE,
+                tuned::RANGE_ONLY_FIRST_STEP_RAD,
+            )),
             DecisionRule::Confirm,
             &no_pitch,
         ),

@@ -3,10 +3,8 @@
 
 use serde::Serialize;
 use vcane_core::RangeSample;
-use vcane_core::track::{
-    AnyModel, Cusum, DecisionRule, Feature, FeatureKind, GammaFree, KnownAngle, ObservationNoise, RangeOnly,
-    Tracker, TrackerConfig,
-};
+use vcane_core::track::tuned::{self, ModelKind};
+use vcane_core::track::{AnyModel, DecisionRule, Feature, FeatureKind, ObservationNoise, Tracker};
 
 /// Which plane model a tracker runs.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
@@ -62,7 +60,7 @@ impl DecisionRuleChoice {
     }
 }
 
-/// Build the core tracker for a spec.
+/// Build the core tracker for a spec (see [`vcane_core::track::tuned::tracker`]).
 pub fn build_tracker(
     model: ModelChoice,
     rule: DecisionRuleChoice,
@@ -72,31 +70,12 @@ pub fn build_tracker(
     noise: ObservationNoise,
     pitch_sigma_rad: f64,
 ) -> Tracker<AnyModel> {
-    let m = match model {
-        ModelChoice::GammaFree => AnyModel::GammaFree(GammaFree::new(offset_forward_m, process_noise)),
-        ModelChoice::KnownAngle => {
-            AnyModel::KnownAngle(KnownAngle::new(offset_forward_m, 0.0, process_noise, pitch_sigma_rad))
-        }
-        ModelChoice::RangeOnly => {
-            AnyModel::RangeOnly(RangeOnly::new(offset_forward_m, process_noise, 0.02, 0.01))
-        }
+    let kind = match model {
+        ModelChoice::GammaFree => ModelKind::GammaFree,
+        ModelChoice::KnownAngle => ModelKind::KnownAngle,
+        ModelChoice::RangeOnly => ModelKind::RangeOnly,
     };
-    Tracker::new(
-        m,
-        TrackerConfig {
-            noise,
-            gate_probability: gate,
-            confirm_gate_probability: gate.max(CONFIRM),
-            rule: rule.rule(),
-            max_gap_samples: 2,
-            cusum: Cusum::DEFAULT,
-            max_feature_range_m: if model == ModelChoice::RangeOnly {
-                RANGE_ONLY_MAX_M
-            } else {
-                f64::INFINITY
-            },
-        },
-    )
+    tuned::tracker(kind, rule.rule(), gate, process_noise, offset_forward_m, noise, pitch_sigma_rad)
 }
 
 /// Run a detector over samples.
@@ -223,10 +202,3 @@ pub fn standard_detectors() -> Vec<NamedDetector> {
         },
     ]
 }
-
-/// The gate the sample after a candidate must fail too.
-const CONFIRM: f64 = 0.999;
-
-/// Farthest edge the range-only model reports, metres: the design's Dmax (beyond it one pixel
-/// spans more than 10 cm, and a floor seen that far is at a grazing angle).
-pub const RANGE_ONLY_MAX_M: f64 = 3.0;

@@ -27,9 +27,8 @@
 use serde::{Deserialize, Serialize};
 use vcane_core::Sensor;
 use vcane_core::cue::{Pattern, Patterns, RangeCue, Segment};
-use vcane_core::track::{
-    AnyModel, Cusum, DecisionRule, GammaFree, KnownAngle, ObservationNoise, RangeOnly, Tracker, TrackerConfig,
-};
+use vcane_core::track::tuned::{self, ModelKind};
+use vcane_core::track::{AnyModel, DecisionRule, ObservationNoise, Tracker};
 
 /// Tracker settings.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -223,54 +222,20 @@ impl Config {
     /// The observation noise.
     pub fn observation_noise(&self) -> Result<ObservationNoise, String> {
         let n = &self.tracker.noise;
-        if n == "camera" {
-            return Ok(ObservationNoise::eq12(Sensor::PROTOTYPE));
-        }
-        let p = n
-            .strip_prefix("const:")
-            .ok_or(format!("tracker.noise {n:?}: use camera or const:SIGMA_M[,REL]"))?;
-        let v: Vec<f64> = p
-            .split(',')
-            .map(|x| x.trim().parse::<f64>())
-            .collect::<Result<_, _>>()
-            .map_err(|_| format!("tracker.noise {n:?}: not numbers"))?;
-        match v[..] {
-            [s] if s > 0.0 => Ok(ObservationNoise::Constant { sigma_m: s, relative: 0.0 }),
-            [s, r] if s > 0.0 && r >= 0.0 => Ok(ObservationNoise::Constant { sigma_m: s, relative: r }),
-            _ => Err(format!("tracker.noise {n:?}: need SIGMA_M > 0 and REL >= 0")),
-        }
+        tuned::parse_noise(n, Sensor::PROTOTYPE).map_err(|e| format!("tracker.noise {n:?}: {e}"))
     }
 
     /// The tracker, for a source that does (`has_pitch`) or does not give pitch.
     pub fn tracker(&self, has_pitch: bool) -> Result<Tracker<AnyModel>, String> {
         let t = &self.tracker;
         let noise = self.observation_noise()?;
-        let model = match (t.model.as_str(), has_pitch) {
-            ("known-angle", _) | ("auto", true) => {
-                AnyModel::KnownAngle(KnownAngle::new(t.offset_forward_m, 0.0, 0.002, 0.0005))
-            }
-            ("gamma-free", _) => AnyModel::GammaFree(GammaFree::new(t.offset_forward_m, 0.3)),
-            _ => {
-                AnyModel::RangeOnly(RangeOnly::new(t.offset_forward_m, t.tremor_deg.to_radians(), 0.02, 0.01))
-            }
+        let (model, process_noise) = match (t.model.as_str(), has_pitch) {
+            ("known-angle", _) | ("auto", true) => (ModelKind::KnownAngle, 0.002),
+            ("gamma-free", _) => (ModelKind::GammaFree, 0.3),
+            _ => (ModelKind::RangeOnly, t.tremor_deg.to_radians()),
         };
         let rule = if t.rule == "paper" { DecisionRule::FirstFailure } else { DecisionRule::Confirm };
-        Ok(Tracker::new(
-            model,
-            TrackerConfig {
-                noise,
-                gate_probability: t.gate,
-                confirm_gate_probability: t.gate.max(0.999),
-                rule,
-                max_gap_samples: 2,
-                cusum: Cusum::DEFAULT,
-                max_feature_range_m: if matches!(model, AnyModel::RangeOnly(_)) {
-                    3.0
-                } else {
-                    f64::INFINITY
-                },
-            },
-        ))
+        Ok(tuned::tracker(model, rule, t.gate, process_noise, t.offset_forward_m, noise, 0.0005))
     }
 }
 

@@ -22,6 +22,7 @@ mod known_angle;
 mod noise;
 mod range_only;
 pub mod stats;
+pub mod tuned;
 
 pub use gamma_free::{GammaFree, eq10, eq10_jacobian};
 pub use known_angle::KnownAngle;

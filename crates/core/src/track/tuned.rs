@@ -1,0 +1,156 @@
+//! The trackers as `vcane eval` tuned them: one place that turns a model choice, a decision
+//! rule and a gate into a ready [`Tracker`], shared by the evaluation, `vcane detect` and the
+//! live pipeline (so that what is measured is what runs).
+
+use super::{
+    AnyModel, Cusum, DecisionRule, GammaFree, KnownAngle, ObservationNoise, RangeOnly, Tracker, TrackerConfig,
+};
+use crate::geometry::Sensor;
+
+/// Which plane model a tracker runs.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ModelKind {
+    /// Range only, the paper's Eq (9)-(10).
+    GammaFree,
+    /// Pitch known for every sample.
+    KnownAngle,
+    /// Range only, with angle, rate and tremor modelled.
+    RangeOnly,
+}
+
+/// The gate the sample after a candidate must fail too (with [`DecisionRule::Confirm`]).
+pub const CONFIRM_GATE: f64 = 0.999;
+
+/// Farthest edge the range-only model reports, metres: the design's Dmax (beyond it one pixel
+/// spans more than 10 cm, and a floor seen that far is at a grazing angle).
+pub const RANGE_ONLY_MAX_M: f64 = 3.0;
+
+/// Relative change of the angular step per sample the range-only model allows (the hand's
+/// speed varies by about 20 % over a sweep).
+pub const RANGE_ONLY_RATE_NOISE: f64 = 0.02;
+
+/// First guess of the angular step per sample, radians, before a track has learned it
+/// (0.57 deg: 8.6 deg/s at 15 Hz), taken with a 100 % uncertainty.
+pub const RANGE_ONLY_FIRST_STEP_RAD: f64 = 0.01;
+
+/// A tracker.
+///
+/// `process_noise` means, per model: the relative step noise of the gamma-free model, the
+/// plane's random walk for the known-angle model (metres and radians per sample), the RMS tremor
+/// angle per sample for the range-only model (radians). `offset_forward_m` is the sensor's
+/// assumed offset ahead of the pivot; `pitch_sigma_rad` the noise of a known pitch.
+pub fn tracker(
+    model: ModelKind,
+    rule: DecisionRule,
+    gate_probability: f64,
+    process_noise: f64,
+    offset_forward_m: f64,
+    noise: ObservationNoise,
+    pitch_sigma_rad: f64,
+) -> Tracker<AnyModel> {
+    let m = match model {
+        ModelKind::GammaFree => AnyModel::GammaFree(GammaFree::new(offset_forward_m, process_noise)),
+        ModelKind::KnownAngle => {
+            AnyModel::KnownAngle(KnownAngle::new(offset_forward_m, 0.0, process_noise, pitch_sigma_rad))
+        }
+        ModelKind::RangeOnly => AnyModel::RangeOnly(RangeOnly::new(
+            offset_forward_m,
+            process_noise,
+            RANGE_ONLY_RATE_NOISE,
+            RANGE_ONLY_FIRST_STEP_RAD,
+        )),
+    };
+    Tracker::new(
+        m,
+        TrackerConfig {
+            noise,
+            gate_probability,
+            confirm_gate_probability: gate_probability.max(CONFIRM_GATE),
+            rule,
+            max_gap_samples: 2,
+            cusum: Cusum::DEFAULT,
+            max_feature_range_m: if model == ModelKind::RangeOnly { RANGE_ONLY_MAX_M } else { f64::INFINITY },
+        },
+    )
+}
+
+/// What is wrong with a noise specification.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum NoiseSpecError {
+    /// Neither `camera` nor `const:...`.
+    UnknownKind,
+    /// A field after `const:` is not a number, or there are more than two.
+    NotNumbers,
+    /// `SIGMA_M` is not positive or `REL` is negative.
+    OutOfRange,
+}
+
+impl core::fmt::Display for NoiseSpecError {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        f.write_str(match self {
+            NoiseSpecError::UnknownKind => "use camera or const:SIGMA_M[,REL]",
+            NoiseSpecError::NotNumbers => "const: takes one or two numbers, SIGMA_M[,REL]",
+            NoiseSpecError::OutOfRange => "SIGMA_M must be positive and REL non-negative",
+        })
+    }
+}
+
+/// Parse a noise specification: `camera` (Eq 12 for `camera`) or `const:SIGMA_M[,REL]`
+/// (`sigma = SIGMA_M + REL * range`, for 1-D lidars and scanners).
+pub fn parse_noise(spec: &str, camera: Sensor) -> Result<ObservationNoise, NoiseSpecError> {
+    let spec = spec.trim();
+    if spec == "camera" {
+        return Ok(ObservationNoise::eq12(camera));
+    }
+    let list = spec.strip_prefix("const:").ok_or(NoiseSpecError::UnknownKind)?;
+    let mut v = [0.0f64; 2];
+    let mut n = 0;
+    for field in list.split(',') {
+        if n == 2 {
+            return Err(NoiseSpecError::NotNumbers);
+        }
+        v[n] = field.trim().parse().map_err(|_| NoiseSpecError::NotNumbers)?;
+        n += 1;
+    }
+    let (sigma_m, relative) = (v[0], if n == 2 { v[1] } else { 0.0 });
+    if !(sigma_m > 0.0 && sigma_m.is_finite() && relative >= 0.0 && relative.is_finite()) {
+        return Err(NoiseSpecError::OutOfRange);
+    }
+    Ok(ObservationNoise::Constant { sigma_m, relative })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn noise_specifications() {
+        let p = Sensor::PROTOTYPE;
+        assert_eq!(parse_noise("camera", p), Ok(ObservationNoise::eq12(p)));
+        assert_eq!(
+            parse_noise("const:0.01,0.005", p),
+            Ok(ObservationNoise::Constant { sigma_m: 0.01, relative: 0.005 })
+        );
+        assert_eq!(
+            parse_noise(" const:0.02 ", p),
+            Ok(ObservationNoise::Constant { sigma_m: 0.02, relative: 0.0 })
+        );
+        assert_eq!(parse_noise("lidar", p), Err(NoiseSpecError::UnknownKind));
+        assert_eq!(parse_noise("const:", p), Err(NoiseSpecError::NotNumbers));
+        assert_eq!(parse_noise("const:a", p), Err(NoiseSpecError::NotNumbers));
+        assert_eq!(parse_noise("const:1,2,3", p), Err(NoiseSpecError::NotNumbers));
+        assert_eq!(parse_noise("const:0,0.1", p), Err(NoiseSpecError::OutOfRange));
+        assert_eq!(parse_noise("const:0.01,-1", p), Err(NoiseSpecError::OutOfRange));
+        assert_eq!(parse_noise("const:NaN", p), Err(NoiseSpecError::OutOfRange));
+    }
+
+    #[test]
+    fn range_only_edges_are_reported_within_the_design_range_only() {
+        let n = ObservationNoise::Constant { sigma_m: 0.01, relative: 0.0 };
+        let t = tracker(ModelKind::RangeOnly, DecisionRule::Confirm, 0.999, 0.005, 0.1, n, 0.0);
+        assert_eq!(t.config().max_feature_range_m, RANGE_ONLY_MAX_M);
+        let t = tracker(ModelKind::KnownAngle, DecisionRule::Confirm, 0.985, 0.002, 0.1, n, 0.0005);
+        assert_eq!(t.config().max_feature_range_m, f64::INFINITY);
+        assert_eq!(t.config().confirm_gate_probability, CONFIRM_GATE);
+    }
+}
