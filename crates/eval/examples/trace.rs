@@ -34,8 +34,9 @@ fn main() {
             if model == M::KnownAngle { s.measured } else { RangeSample { pitch_rad: None, ..s.measured } };
         let st = t.push(&m);
         println!(
-            "{:>4} th {:7.2} z {:?} pred {:?} nis {:?} {:?} {}",
+            "{:>4} seg {:?} th {:7.2} z {:?} pred {:?} nis {:?} {:?} {}",
             s.index,
+            s.segment,
             s.true_pitch_rad.to_degrees(),
             s.measured.range_m.map(|r| (r * 1e4).round() / 1e4),
             st.predicted_m.map(|r| (r * 1e4).round() / 1e4),

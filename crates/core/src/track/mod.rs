@@ -55,6 +55,9 @@ pub trait PlaneModel {
     fn correct(&mut self, z_m: f64, r_m2: f64) -> f64;
     /// Accept the last prediction without an observation (a rejected or missing sample).
     fn coast(&mut self);
+    /// The index of the sample the next call of [`PlaneModel::init`] or
+    /// [`PlaneModel::predict`] is about (for models that carry the hand's motion across tracks).
+    fn at_sample(&mut self, _index: u64) {}
 }
 
 /// Any model, chosen at run time.
@@ -99,6 +102,9 @@ impl PlaneModel for AnyModel {
     }
     fn coast(&mut self) {
         dispatch!(self, m => m.coast())
+    }
+    fn at_sample(&mut self, index: u64) {
+        dispatch!(self, m => m.at_sample(index))
     }
 }
 
@@ -354,6 +360,7 @@ impl<M: PlaneModel> Tracker<M> {
 
     /// Feed an accepted sample to the model (initialising or correcting).
     fn feed(&mut self, c: Candidate) {
+        self.model.at_sample(c.index);
         if self.model.ready() {
             if self.model.predict(c.pitch_rad).is_some() {
                 self.model.correct(c.z_m, c.r_m2);
@@ -394,6 +401,7 @@ impl<M: PlaneModel> Tracker<M> {
                     self.restart([]);
                 } else if self.model.ready() {
                     // Advance the time-indexed model across the missing sample.
+                    self.model.at_sample(index);
                     let _ = self.model.predict(s.pitch_rad);
                     self.model.coast();
                 }
@@ -418,6 +426,7 @@ impl<M: PlaneModel> Tracker<M> {
             step.status = Status::Initialising;
             return step;
         }
+        self.model.at_sample(index);
         let Some(pred) = self.model.predict(s.pitch_rad) else {
             // The model cannot predict here (the beam leaves the plane): start again.
             self.restart([this]);

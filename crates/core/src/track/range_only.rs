@@ -21,6 +21,12 @@
 //! poorly observed (a wall seen head-on, a turnaround, where it collapses towards zero). Once the
 //! hand is known, a bank whose hypotheses drift apart by more than `LOST` (8 %) of the range stops
 //! predicting, so the tracker starts again instead of accepting anything inside a huge gate.
+//!
+//! The hand's angle is carried too: built surroundings are mostly horizontal and vertical, so a
+//! new track also tries the surfaces parallel and perpendicular to the last one (psi unchanged
+//! or moved by 90 deg from the angle the last track ended at), which pins the angle of a short
+//! surface (a riser, a tread, a curb) from its first readings instead of leaving it to two noisy
+//! ones. The rest of the bank keeps the generic spread for ramps and obstacles.
 
 use nalgebra::{Matrix3, Vector3};
 
@@ -40,6 +46,22 @@ const SPEED_SPREAD: f64 = 0.25;
 /// Spread of the prediction, relative to range, beyond which the track is lost (measured on
 /// `vcane eval`: 5 % restarts too often, 13 % keeps lost tracks).
 const LOST: f64 = 0.08;
+
+/// Share of the bank's weight given to the hypotheses that the new surface is parallel or
+/// perpendicular to the last one, when the hand's angle is known.
+const MANHATTAN_SHARE: f64 = 0.7;
+/// Samples over which the last track's angle is carried to a new one.
+const HAND_MEMORY: f64 = 6.0;
+
+/// The beam's angle to the last tracked surface's normal at one sample (from the bank's
+/// leading hypothesis), carried into the next track.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct HandAngle {
+    index: u64,
+    psi: f64,
+    psi_var: f64,
+    omega: f64,
+}
 
 /// One hypothesis of the bank.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -81,6 +103,9 @@ pub struct RangeOnly {
     /// The hand's long-run angular step per sample, learned from tracks that fix it well.
     speed: f64,
     speed_known: bool,
+    /// Index of the sample being processed, and the hand's angle at the last sample tracked.
+    now: u64,
+    hand: Option<HandAngle>,
     /// Sensor ahead of the pivot along the beam, metres.
     pub offset_forward_m: f64,
     /// RMS angle noise per sample from hand tremor, radians.
@@ -110,6 +135,8 @@ impl RangeOnly {
             omega_var: omega0 * omega0,
             speed: omega0,
             speed_known: false,
+            now: 0,
+            hand: None,
             offset_forward_m,
             tremor_rad,
             rate_noise,
@@ -180,22 +207,70 @@ impl PlaneModel for RangeOnly {
             }
         }
         let sd = libm::sqrt(var_psi).min(1.2);
-        // Spread the bank over +-2.4 sigma of psi (within +-80 deg), each with a share of it.
-        let spacing = 0.8 * sd;
         let limit = 80f64.to_radians();
-        for (k, hyp) in self.bank.iter_mut().enumerate() {
-            let off = (k as f64 - (BANK as f64 - 1.0) / 2.0) * spacing;
+        // Built surroundings are mostly horizontal and vertical: with the hand's angle carried
+        // from the last track, the new surface is likely parallel or perpendicular to the old
+        // one, which fixes psi from the readings at once.
+        let mut n_m = 0;
+        let mut m_share = 0.0;
+        if let Some(h) = self.hand {
+            let dt = self.now as f64 - h.index as f64;
+            if self.speed_known && libm::fabs(dt) <= HAND_MEMORY {
+                let psi_a = h.psi + dt * h.omega;
+                let var = h.psi_var + dt * dt * self.omega_var + 2.0 * self.tremor_rad * self.tremor_rad;
+                for delta in [0.0, core::f64::consts::FRAC_PI_2, -core::f64::consts::FRAC_PI_2] {
+                    let psi = psi_a + delta;
+                    if libm::fabs(psi) >= limit {
+                        continue;
+                    }
+                    // How well the first reading agrees.
+                    let pred1 = |d2: f64, psi: f64, w: f64| d2 * libm::cos(psi) / libm::cos(psi - w);
+                    let p1 = pred1(d2, psi, h.omega);
+                    let e = 1e-6;
+                    let dd2 = (pred1(d2 + e, psi, h.omega) - p1) / e;
+                    let dpsi = (pred1(d2, psi + e, h.omega) - p1) / e;
+                    let dw = (pred1(d2, psi, h.omega + e) - p1) / e;
+                    let s = r1 + dd2 * dd2 * r_m2 + dpsi * dpsi * var + dw * dw * self.omega_var;
+                    let nu = d1 - p1;
+                    let lik = libm::exp(-0.5 * nu * nu / s);
+                    let (sp, cp) = (libm::sin(psi), libm::cos(psi));
+                    let j = Matrix3::new(cp, -d2 * sp, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0);
+                    let sig = Matrix3::from_diagonal(&Vector3::new(r_m2, var, self.omega_var));
+                    self.bank[n_m] = Hyp {
+                        x: Vector3::new(d2 * cp, psi, h.omega),
+                        p: j * sig * j.transpose(),
+                        w: lik,
+                        prior: None,
+                    };
+                    n_m += 1;
+                }
+                if n_m > 0 {
+                    m_share = MANHATTAN_SHARE;
+                }
+            }
+        }
+        // The rest of the bank spreads over +-2.4 sigma of psi (within +-80 deg), each with a
+        // share of it.
+        let spacing = 0.8 * sd;
+        let n_g = BANK - n_m;
+        let mut g_total = 0.0;
+        for k in 0..n_g {
+            let off = (k as f64 - (n_g as f64 - 1.0) / 2.0) * spacing;
             let psi = (x0[1] + off).clamp(-limit, limit);
             let (sp, cp) = (libm::sin(psi), libm::cos(psi));
             // rho = d2 cos(psi): Jacobian from (d2, psi, omega).
             let j = Matrix3::new(cp, -d2 * sp, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0);
             let sig = Matrix3::from_diagonal(&Vector3::new(r_m2, spacing * spacing, self.omega_var));
-            *hyp = Hyp {
-                x: Vector3::new(d2 * cp, psi, x0[2]),
-                p: j * sig * j.transpose(),
-                w: libm::exp(-0.5 * (off / sd) * (off / sd)),
-                prior: None,
-            };
+            let w = libm::exp(-0.5 * (off / sd) * (off / sd));
+            g_total += w;
+            self.bank[n_m + k] =
+                Hyp { x: Vector3::new(d2 * cp, psi, x0[2]), p: j * sig * j.transpose(), w, prior: None };
+        }
+        for h in &mut self.bank[n_m..] {
+            h.w *= (1.0 - m_share) / g_total;
+        }
+        for h in &mut self.bank[..n_m] {
+            h.w *= m_share / n_m as f64;
         }
         let total: f64 = self.bank.iter().map(|h| h.w).sum();
         for h in &mut self.bank {
@@ -296,6 +371,9 @@ impl PlaneModel for RangeOnly {
             omega += w * hyp.x[2].abs();
             omega_var += w * hyp.p[(2, 2)];
         }
+        let lead = self.bank.iter().fold(DEAD, |a, h| if h.w > a.w { *h } else { a });
+        self.hand =
+            Some(HandAngle { index: self.now, psi: lead.x[1], psi_var: lead.p[(1, 1)], omega: lead.x[2] });
         self.omega = omega;
         self.omega_var = omega_var + (self.rate_noise * omega) * (self.rate_noise * omega);
         // Learn the long-run speed only where this track pins the step down.
@@ -305,6 +383,10 @@ impl PlaneModel for RangeOnly {
             self.speed_known = true;
         }
         est
+    }
+
+    fn at_sample(&mut self, index: u64) {
+        self.now = index;
     }
 
     fn coast(&mut self) {
@@ -399,6 +481,55 @@ mod tests {
         assert!(p.variance_m2.sqrt() > LOST * p.range_m, "{p:?}");
         // ...afterwards a bank that wide has lost the surface and says so.
         assert_eq!(start(true), None);
+    }
+
+    /// A floor 1 m below the pivot, then (at sample `edge`) a wall 1.5 m ahead, pitch rising
+    /// `w` a sample from -75 deg.
+    fn floor_then_wall(i: usize, w: f64) -> f64 {
+        let pitch = -75f64.to_radians() + w * i as f64;
+        let floor = 1.0 / libm::sin(-pitch);
+        let wall = 1.5 / libm::cos(pitch);
+        floor.min(wall)
+    }
+
+    #[test]
+    fn a_track_after_an_edge_starts_from_the_hand_angle() {
+        // Readings declared 1 cm noisy: two of them hardly fix a surface's angle on their own.
+        let (w, r) = (0.02f64, 1e-4);
+        let edge = (0..200).find(|&i| floor_then_wall(i, w) > floor_then_wall(i + 1, w)).unwrap() + 1;
+        let first_spread = |carry: bool| {
+            let mut m = RangeOnly::new(0.0, 0.0, 0.02, w);
+            for i in 0..edge {
+                m.at_sample(i as u64);
+                if i < 2 {
+                    m.init(None, floor_then_wall(i, w), r);
+                } else {
+                    m.predict(None).unwrap();
+                    m.correct(floor_then_wall(i, w), r);
+                }
+            }
+            assert!(m.speed_known, "the floor teaches the step");
+            m.reset();
+            if !carry {
+                m.hand = None;
+            }
+            for i in edge..edge + 2 {
+                m.at_sample(i as u64);
+                m.init(None, floor_then_wall(i, w), r);
+            }
+            let mut sd = [0.0; 3];
+            for (k, i) in (edge + 2..edge + 5).enumerate() {
+                m.at_sample(i as u64);
+                let p = m.predict(None).unwrap();
+                assert!((p.range_m - floor_then_wall(i, w)).abs() < 3.0 * (p.variance_m2 + r).sqrt());
+                sd[k] = p.variance_m2.sqrt();
+                m.correct(floor_then_wall(i, w), r);
+            }
+            sd[2]
+        };
+        let (with, without) = (first_spread(true), first_spread(false));
+        // The wall is perpendicular to the floor: the carried angle pins it down sooner.
+        assert!(with < 0.7 * without, "{with} vs {without}");
     }
 
     #[test]
