@@ -23,6 +23,24 @@ pub fn eq10_jacobian(x: &Vector3<f64>) -> Matrix3<f64> {
     Matrix3::new(0.0, 1.0, 0.0, 0.0, 0.0, 1.0, -x3 * g1 / gg, -x3 * g2 / gg, 1.0 / g - x3 * g3 / gg)
 }
 
+/// [`eq10`] and the last row of [`eq10_jacobian`] at once, with four divisions instead of
+/// fourteen (division dominates the per-sample cost).
+fn eq10_step(x: &Vector3<f64>) -> Option<(Vector3<f64>, Vector3<f64>)> {
+    let (x1, x2, x3) = (x[0], x[1], x[2]);
+    let (i1, i2, i3) = (1.0 / x1, 1.0 / x2, 1.0 / x3);
+    let g = x2 * i1 + x2 * i3 - x3 * i2;
+    let ig = 1.0 / g;
+    let next = x3 * ig;
+    if !(g > 0.0 && next.is_finite()) {
+        return None;
+    }
+    let g1 = -x2 * i1 * i1;
+    let g2 = i1 + i3 + x3 * i2 * i2;
+    let g3 = -x2 * i3 * i3 - i2;
+    let k = -x3 * ig * ig;
+    Some((Vector3::new(x2, x3, next), Vector3::new(k * g1, k * g2, ig + k * g3)))
+}
+
 /// EKF on Eq (10) with observation Eq (11), `z = x_3 + w`.
 ///
 /// Ranges are tracked about the pivot: a sensor `offset_forward_m` ahead of the wrist along the
@@ -77,9 +95,19 @@ impl PlaneModel for GammaFree {
     }
 
     fn predict(&mut self, _pitch_rad: Option<f64>) -> Option<Prediction> {
-        let xp = eq10(&self.x)?;
-        let f = eq10_jacobian(&self.x);
-        let mut pp = f * self.p * f.transpose();
+        let (xp, j) = eq10_step(&self.x)?;
+        // F shifts the state and puts the Jacobian row last: F P F' is P shifted up and left,
+        // with the last row and column from that row (cheaper than the dense product).
+        let pj = self.p * j;
+        let mut pp = Matrix3::zeros();
+        for r in 0..2 {
+            for c in 0..2 {
+                pp[(r, c)] = self.p[(r + 1, c + 1)];
+            }
+            pp[(r, 2)] = pj[r + 1];
+            pp[(2, r)] = pj[r + 1];
+        }
+        pp[(2, 2)] = j.dot(&pj);
         let q = self.step_noise * (self.x[2] - self.x[1]);
         pp[(2, 2)] += q * q;
         self.prior = Some((xp, pp));
@@ -92,9 +120,8 @@ impl PlaneModel for GammaFree {
         let k = pp.column(2) / s;
         let nu = z_m + self.offset_forward_m - xp[2];
         self.x = xp + k * nu;
-        // Joseph-free form is fine for a scalar observation; keep P symmetric.
-        let kh = Matrix3::from_columns(&[Vector3::zeros(), Vector3::zeros(), k]);
-        let p = (Matrix3::identity() - kh) * pp;
+        // (I - k e3') P, a rank-one update for a scalar observation of the last component.
+        let p = pp - k * pp.row(2);
         self.p = 0.5 * (p + p.transpose());
         self.x[2] - self.offset_forward_m
     }
@@ -110,6 +137,16 @@ impl PlaneModel for GammaFree {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_fast_step_matches_eq10_and_its_jacobian() {
+        for x in [Vector3::new(1.0, 1.05, 1.11), Vector3::new(2.3, 2.2, 2.15), Vector3::new(0.8, 0.9, 1.2)] {
+            let (next, row) = eq10_step(&x).unwrap();
+            assert!((next - eq10(&x).unwrap()).norm() < 1e-12);
+            assert!((row - eq10_jacobian(&x).row(2).transpose()).norm() < 1e-9 * row.norm());
+        }
+        assert!(eq10_step(&Vector3::new(1.0, 2.0, 8.0)).is_none()); // g <= 0: no planar step
+    }
 
     #[test]
     fn jacobian_matches_finite_differences() {

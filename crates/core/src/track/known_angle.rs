@@ -11,6 +11,15 @@ use nalgebra::{Matrix2, Vector2};
 
 use super::{PlaneModel, Prediction};
 
+/// The last prediction: pitch, its sine and cosine, gradient and predicted range.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Pending {
+    theta: f64,
+    sin_cos: (f64, f64),
+    grad: Vector2<f64>,
+    h: f64,
+}
+
 /// EKF on the plane parameters `(alpha, beta)`.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct KnownAngle {
@@ -19,7 +28,7 @@ pub struct KnownAngle {
     /// The first initialisation point (pitch, range about the sensor, variance).
     first: Option<(f64, f64, f64)>,
     ready: bool,
-    pending: Option<(f64, Vector2<f64>, f64)>, // (pitch, H, h)
+    pending: Option<Pending>,
     last_theta: f64,
     /// Sensor ahead of the pivot along the beam, metres.
     pub offset_forward_m: f64,
@@ -57,9 +66,9 @@ impl KnownAngle {
         (u * (self.offset_forward_m + range_m) + n * self.offset_up_m, u)
     }
 
-    /// Predicted range, its gradient in `(alpha, beta)`, and its derivative in pitch.
-    fn observe(&self, pitch_rad: f64) -> Option<(f64, Vector2<f64>, f64)> {
-        let (s, c) = (libm::sin(pitch_rad), libm::cos(pitch_rad));
+    /// Predicted range, its gradient in `(alpha, beta)`, and its derivative in pitch, for a
+    /// pitch given by its sine and cosine.
+    fn observe(&self, (s, c): (f64, f64)) -> Option<(f64, Vector2<f64>, f64)> {
         let (al, be) = (self.x[0], self.x[1]);
         let m = al * c + be * s;
         if m <= 1e-9 {
@@ -72,9 +81,10 @@ impl KnownAngle {
         if !(h > 0.0) {
             return None;
         }
-        let m2 = m * m;
-        let grad = Vector2::new(b * s / m - num * c / m2, -b * c / m - num * s / m2);
-        let dtheta = (-w + b * (m2 + w * w)) / m2;
+        let inv = 1.0 / m;
+        let inv2 = inv * inv;
+        let grad = Vector2::new(b * s * inv - num * c * inv2, -b * c * inv - num * s * inv2);
+        let dtheta = (-w + b * (m * m + w * w)) * inv2;
         Some((h, grad, dtheta))
     }
 }
@@ -117,17 +127,18 @@ impl PlaneModel for KnownAngle {
 
     fn predict(&mut self, pitch_rad: Option<f64>) -> Option<Prediction> {
         let theta = pitch_rad?;
-        let (h, grad, dtheta) = self.observe(theta)?;
+        let sin_cos = libm::sincos(theta);
+        let (h, grad, dtheta) = self.observe(sin_cos)?;
         let q = self.plane_noise * self.plane_noise * (theta - self.last_theta).abs() * self.x.norm_squared();
         self.p += Matrix2::identity() * q;
         let var = (grad.transpose() * self.p * grad)[0]
             + dtheta * dtheta * self.pitch_sigma_rad * self.pitch_sigma_rad;
-        self.pending = Some((theta, grad, h));
+        self.pending = Some(Pending { theta, sin_cos, grad, h });
         Some(Prediction { range_m: h, variance_m2: var })
     }
 
     fn correct(&mut self, z_m: f64, r_m2: f64) -> f64 {
-        let Some((theta, grad, h)) = self.pending.take() else { return z_m };
+        let Some(Pending { theta, sin_cos, grad, h }) = self.pending.take() else { return z_m };
         let ph = self.p * grad;
         let s = grad.dot(&ph) + r_m2;
         let k = ph / s;
@@ -135,7 +146,7 @@ impl PlaneModel for KnownAngle {
         let p = self.p - k * ph.transpose();
         self.p = 0.5 * (p + p.transpose());
         self.last_theta = theta;
-        self.observe(theta).map_or(z_m, |o| o.0)
+        self.observe(sin_cos).map_or(z_m, |o| o.0)
     }
 
     fn coast(&mut self) {
@@ -177,14 +188,14 @@ mod tests {
         let mut m = model(0.12, -0.02);
         m.x = Vector2::new(0.3, -0.9);
         let th = -0.6;
-        let (h0, g, dth) = m.observe(th).unwrap();
+        let (h0, g, dth) = m.observe(libm::sincos(th)).unwrap();
         for i in 0..2 {
             let mut mp = m;
             mp.x[i] += 1e-7;
-            let d = (mp.observe(th).unwrap().0 - h0) / 1e-7;
+            let d = (mp.observe(libm::sincos(th)).unwrap().0 - h0) / 1e-7;
             assert!((d - g[i]).abs() < 1e-4 * (1.0 + d.abs()), "{i}: {d} vs {}", g[i]);
         }
-        let d = (m.observe(th + 1e-7).unwrap().0 - h0) / 1e-7;
+        let d = (m.observe(libm::sincos(th + 1e-7)).unwrap().0 - h0) / 1e-7;
         assert!((d - dth).abs() < 1e-4 * (1.0 + d.abs()), "{d} vs {dth}");
     }
 }
