@@ -63,6 +63,9 @@ struct HandAngle {
     omega: f64,
 }
 
+/// Weight below which a hypothesis is dropped.
+const PRUNE: f64 = 1e-6;
+
 /// One hypothesis of the bank.
 #[derive(Clone, Copy, Debug, PartialEq)]
 struct Hyp {
@@ -156,13 +159,14 @@ impl RangeOnly {
     /// Predicted range and its gradient for a state.
     fn observe(&self, x: &Vector3<f64>) -> Option<(f64, Vector3<f64>)> {
         let (rho, psi) = (x[0], x[1]);
-        let c = libm::cos(psi);
+        let (s, c) = libm::sincos(psi);
         if c < 0.03 || !(rho > 0.0) {
             return None; // grazing: the plane is nearly edge-on
         }
-        let h = rho / c - self.offset_forward_m;
-        let slope = rho * libm::sin(psi) / (c * c);
-        (h > 0.0).then_some((h, Vector3::new(1.0 / c, slope, 0.0)))
+        let ic = 1.0 / c;
+        let h = rho * ic - self.offset_forward_m;
+        let slope = rho * s * ic * ic;
+        (h > 0.0).then_some((h, Vector3::new(ic, slope, 0.0)))
     }
 
     fn tremor_var(&self, grad: &Vector3<f64>) -> f64 {
@@ -318,13 +322,17 @@ impl PlaneModel for RangeOnly {
     }
 
     fn correct(&mut self, z_m: f64, r_m2: f64) -> f64 {
-        // Log-likelihood of the reading under each hypothesis: a reading far from every one of
-        // them (yet inside the mixture's gate) must not underflow every weight to zero.
-        let mut log_lik = [f64::NEG_INFINITY; BANK];
-        for (k, ll) in log_lik.iter_mut().enumerate() {
+        // Likelihood of the reading under each hypothesis as `exp(expo) / sqrt(var)`, scaled by
+        // the largest exponent: a reading far from every one of them (yet inside the mixture's
+        // gate) must not underflow every weight to zero.
+        let mut expo = [f64::NEG_INFINITY; BANK];
+        let mut var = [1.0; BANK];
+        let mut filtered = [z_m; BANK];
+        for k in 0..BANK {
             let Some(Prior { x: xp, p: pp, grad, h, s }) = self.bank[k].prior.take() else { continue };
             let nu = z_m - h;
-            *ll = -0.5 * nu * nu / (s + r_m2) - 0.5 * libm::log(s + r_m2);
+            var[k] = s + r_m2;
+            expo[k] = -0.5 * nu * nu / var[k];
             // Iterated EKF: re-linearise at the updated state.
             let (mut x, mut g, mut hx) = (xp, grad, h);
             let mut gain = Vector3::zeros();
@@ -334,6 +342,7 @@ impl PlaneModel for RangeOnly {
                 ph = pp * g;
                 gain = ph / (g.dot(&ph) + r);
                 let next = xp + gain * (z_m - hx - g.dot(&(xp - x)));
+                let step = libm::fabs(next[1] - x[1]) + libm::fabs(next[0] - x[0]) / next[0];
                 match self.observe(&next) {
                     Some((h2, g2)) => {
                         x = next;
@@ -342,16 +351,25 @@ impl PlaneModel for RangeOnly {
                     }
                     None => break,
                 }
+                if step < 1e-9 {
+                    break; // converged: another pass would not move the state
+                }
             }
+            filtered[k] = hx;
             let p = pp - gain * ph.transpose();
             let hyp = &mut self.bank[k];
             hyp.x = x;
             hyp.p = 0.5 * (p + p.transpose());
         }
-        let best = log_lik.iter().fold(f64::NEG_INFINITY, |a, &b| a.max(b));
+        let best = expo.iter().fold(f64::NEG_INFINITY, |a, &b| a.max(b));
         let mut total = 0.0;
-        for (hyp, ll) in self.bank.iter_mut().zip(log_lik) {
-            hyp.w = if ll.is_finite() { hyp.w * libm::exp(ll - best) } else { 0.0 };
+        for k in 0..BANK {
+            let hyp = &mut self.bank[k];
+            hyp.w = if expo[k].is_finite() {
+                hyp.w * libm::exp(expo[k] - best) / libm::sqrt(var[k])
+            } else {
+                0.0
+            };
             total += hyp.w;
         }
         if !(total > 0.0) {
@@ -361,13 +379,13 @@ impl PlaneModel for RangeOnly {
         let (mut est, mut omega, mut omega_var) = (0.0, 0.0, 0.0);
         for k in 0..BANK {
             let w = self.bank[k].w / total;
-            if w < 1e-6 {
+            if w < PRUNE {
                 self.bank[k] = DEAD;
                 continue;
             }
             self.bank[k].w = w;
             let hyp = self.bank[k];
-            est += w * self.observe(&hyp.x).map_or(z_m, |o| o.0);
+            est += w * filtered[k];
             omega += w * hyp.x[2].abs();
             omega_var += w * hyp.p[(2, 2)];
         }
