@@ -377,15 +377,14 @@ impl PlaneModel for RangeOnly {
             return z_m;
         }
         let (mut est, mut omega, mut omega_var) = (0.0, 0.0, 0.0);
-        for k in 0..BANK {
-            let w = self.bank[k].w / total;
+        for (hyp, h) in self.bank.iter_mut().zip(filtered) {
+            let w = hyp.w / total;
             if w < PRUNE {
-                self.bank[k] = DEAD;
+                *hyp = DEAD;
                 continue;
             }
-            self.bank[k].w = w;
-            let hyp = self.bank[k];
-            est += w * filtered[k];
+            hyp.w = w;
+            est += w * h;
             omega += w * hyp.x[2].abs();
             omega_var += w * hyp.p[(2, 2)];
         }
