@@ -5,8 +5,9 @@ use std::path::PathBuf;
 
 use anyhow::{Context, Result, bail};
 use clap::{Args, ValueEnum};
+use vcane_core::track::DecisionRule;
+use vcane_core::track::tuned::{self, ModelKind};
 use vcane_core::track::{Feature, ObservationNoise};
-use vcane_eval::detectors::{DecisionRuleChoice, ModelChoice, build_tracker};
 
 use crate::args::SensorArgs;
 
@@ -97,18 +98,18 @@ pub fn run(a: DetectArgs) -> Result<()> {
         eprintln!("skipped: {e}");
     }
     let model = match a.model {
-        ModelArg::Auto if read.has_pitch => ModelChoice::KnownAngle,
-        ModelArg::Auto => ModelChoice::RangeOnly,
-        ModelArg::GammaFree => ModelChoice::GammaFree,
-        ModelArg::KnownAngle => ModelChoice::KnownAngle,
-        ModelArg::RangeOnly => ModelChoice::RangeOnly,
+        ModelArg::Auto if read.has_pitch => ModelKind::KnownAngle,
+        ModelArg::Auto => ModelKind::RangeOnly,
+        ModelArg::GammaFree => ModelKind::GammaFree,
+        ModelArg::KnownAngle => ModelKind::KnownAngle,
+        ModelArg::RangeOnly => ModelKind::RangeOnly,
     };
-    if model == ModelChoice::KnownAngle && !read.has_pitch {
+    if model == ModelKind::KnownAngle && !read.has_pitch {
         bail!("{}: --model known-angle needs a pitch_rad column", a.input.display());
     }
     let rule = match a.rule {
-        RuleArg::Confirm => DecisionRuleChoice::Confirm,
-        RuleArg::Paper => DecisionRuleChoice::FirstFailure,
+        RuleArg::Confirm => DecisionRule::Confirm,
+        RuleArg::Paper => DecisionRule::FirstFailure,
     };
     let gate = a.gate.unwrap_or(match a.rule {
         RuleArg::Confirm => 0.985,
@@ -118,17 +119,17 @@ pub fn run(a: DetectArgs) -> Result<()> {
         bail!("--gate {gate} must be between 0.5 and 1");
     }
     let q = match model {
-        ModelChoice::RangeOnly => a.tremor_deg.to_radians(),
-        ModelChoice::GammaFree => a.process_noise.unwrap_or(0.3),
-        ModelChoice::KnownAngle => a.process_noise.unwrap_or(0.002),
+        ModelKind::RangeOnly => a.tremor_deg.to_radians(),
+        ModelKind::GammaFree => a.process_noise.unwrap_or(0.3),
+        ModelKind::KnownAngle => a.process_noise.unwrap_or(0.002),
     };
-    let mut tracker = build_tracker(model, rule, gate, q, a.offset_forward_m, noise, 0.0005);
+    let mut tracker = tuned::tracker(model, rule, gate, q, a.offset_forward_m, noise, 0.0005);
     let samples: Vec<_> = read
         .rows
         .iter()
         .map(|r| {
             let mut s = r.sample;
-            if model != ModelChoice::KnownAngle {
+            if model != ModelKind::KnownAngle {
                 s.pitch_rad = None;
             }
             s

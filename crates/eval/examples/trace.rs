@@ -1,6 +1,7 @@
 //! Print a tracker's steps on one suite run: `trace SCENE TRAJ OMEGA HAND SEEDIDX MODEL PN`.
 use vcane_core::RangeSample;
-use vcane_eval::detectors::{DecisionRuleChoice as R, ModelChoice as M, build_tracker};
+use vcane_core::track::DecisionRule;
+use vcane_core::track::tuned::{self, ModelKind as M};
 use vcane_eval::suite::{HandClass, SensorClass, suite};
 
 fn main() {
@@ -20,9 +21,9 @@ fn main() {
         .collect();
     let run = &runs[k];
     let (p, _) = run.simulate().unwrap();
-    let mut t = build_tracker(
+    let mut t = tuned::tracker(
         model,
-        R::Confirm,
+        DecisionRule::Confirm,
         0.999,
         pn,
         hand.nominal_offset_m(),

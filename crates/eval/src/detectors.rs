@@ -4,7 +4,7 @@
 use serde::Serialize;
 use vcane_core::RangeSample;
 use vcane_core::track::tuned::{self, ModelKind};
-use vcane_core::track::{AnyModel, DecisionRule, Feature, FeatureKind, ObservationNoise, Tracker};
+use vcane_core::track::{DecisionRule, Feature, FeatureKind, ObservationNoise};
 
 /// Which plane model a tracker runs.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
@@ -52,7 +52,8 @@ pub enum DecisionRuleChoice {
 }
 
 impl DecisionRuleChoice {
-    fn rule(self) -> DecisionRule {
+    /// The core rule.
+    pub fn rule(self) -> DecisionRule {
         match self {
             DecisionRuleChoice::FirstFailure => DecisionRule::FirstFailure,
             DecisionRuleChoice::Confirm => DecisionRule::Confirm,
@@ -60,22 +61,14 @@ impl DecisionRuleChoice {
     }
 }
 
-/// Build the core tracker for a spec (see [`vcane_core::track::tuned::tracker`]).
-pub fn build_tracker(
-    model: ModelChoice,
-    rule: DecisionRuleChoice,
-    gate: f64,
-    process_noise: f64,
-    offset_forward_m: f64,
-    noise: ObservationNoise,
-    pitch_sigma_rad: f64,
-) -> Tracker<AnyModel> {
-    let kind = match model {
-        ModelChoice::GammaFree => ModelKind::GammaFree,
-        ModelChoice::KnownAngle => ModelKind::KnownAngle,
-        ModelChoice::RangeOnly => ModelKind::RangeOnly,
-    };
-    tuned::tracker(kind, rule.rule(), gate, process_noise, offset_forward_m, noise, pitch_sigma_rad)
+impl From<ModelChoice> for ModelKind {
+    fn from(m: ModelChoice) -> Self {
+        match m {
+            ModelChoice::GammaFree => ModelKind::GammaFree,
+            ModelChoice::KnownAngle => ModelKind::KnownAngle,
+            ModelChoice::RangeOnly => ModelKind::RangeOnly,
+        }
+    }
 }
 
 /// Run a detector over samples.
@@ -83,7 +76,15 @@ pub fn run_detector(spec: &DetectorSpec, samples: &[RangeSample], noise: Observa
     match *spec {
         DetectorSpec::SecondDifference { k } => second_difference(samples, noise, k),
         DetectorSpec::Tracker { model, rule, gate, process_noise, offset_forward_m } => {
-            let mut t = build_tracker(model, rule, gate, process_noise, offset_forward_m, noise, 0.0005);
+            let mut t = tuned::tracker(
+                model.into(),
+                rule.rule(),
+                gate,
+                process_noise,
+                offset_forward_m,
+                noise,
+                0.0005,
+            );
             let strip = model != ModelChoice::KnownAngle;
             samples
                 .iter()

@@ -12,8 +12,9 @@
 use std::path::PathBuf;
 
 use vcane_core::RangeSample;
+use vcane_core::track::DecisionRule;
+use vcane_core::track::tuned::{self, ModelKind};
 use vcane_core::track::{ObservationNoise, Status};
-use vcane_eval::detectors::{DecisionRuleChoice, ModelChoice, build_tracker};
 
 fn data_dir() -> Option<PathBuf> {
     let d = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/data/scans");
@@ -89,8 +90,7 @@ fn corners(scan: &[RangeSample]) -> Vec<usize> {
 
 fn run(scans: &[Vec<RangeSample>], st: &mut Stats) {
     for scan in scans {
-        let mut t =
-            build_tracker(ModelChoice::KnownAngle, DecisionRuleChoice::Confirm, 0.99, 0.002, 0.0, SICK, 0.0);
+        let mut t = tuned::tracker(ModelKind::KnownAngle, DecisionRule::Confirm, 0.99, 0.002, 0.0, SICK, 0.0);
         let mut feats = Vec::new();
         for s in scan {
             let step = t.push(s);
