@@ -49,8 +49,8 @@ pub struct DetectArgs {
     #[arg(long, value_enum, default_value_t = RuleArg::Confirm)]
     rule: RuleArg,
     /// Gate probability: a sample on the tracked plane passes with this probability [default:
-    /// 0.985 with `confirm`, where the sample after a candidate must fail a 0.999 gate too;
-    /// the paper's 0.99 with `paper`].
+    /// with `confirm` 0.985 for known-angle and 0.999 for the range-only models (the sample
+    /// after a candidate must fail a 0.999 gate too); the paper's 0.99 with `paper`].
     #[arg(long, value_name = "P")]
     gate: Option<f64>,
     /// Observation noise: `camera` (Eq 12 for the sensor given by the sensor options, the
@@ -69,6 +69,12 @@ pub struct DetectArgs {
     /// RMS hand tremor the range-only model allows, degrees.
     #[arg(long, default_value_t = 0.3, value_name = "DEG")]
     tremor_deg: f64,
+    /// Range-only: how freely the hand's angular speed may change, as it does into and out of
+    /// a turnaround (0 = steady but for a 2 % drift per sample; 1 = slowing from full speed to a
+    /// standstill over about 15 deg, right for a steady, smooth pivot). More follows
+    /// turnarounds without false alarms but misses more short creases.
+    #[arg(long, default_value_t = tuned::RANGE_ONLY_TURN_JERK, value_name = "J")]
+    turn_jerk: f64,
     /// Write features here (JSON Lines) instead of standard output.
     #[arg(long, value_name = "FILE")]
     out: Option<PathBuf>,
@@ -111,10 +117,7 @@ pub fn run(a: DetectArgs) -> Result<()> {
         RuleArg::Confirm => DecisionRule::Confirm,
         RuleArg::Paper => DecisionRule::FirstFailure,
     };
-    let gate = a.gate.unwrap_or(match a.rule {
-        RuleArg::Confirm => 0.985,
-        RuleArg::Paper => 0.99,
-    });
+    let gate = a.gate.unwrap_or(tuned::default_gate(model, rule));
     if !(gate > 0.5 && gate < 1.0) {
         bail!("--gate {gate} must be between 0.5 and 1");
     }
@@ -123,7 +126,19 @@ pub fn run(a: DetectArgs) -> Result<()> {
         ModelKind::GammaFree => a.process_noise.unwrap_or(0.3),
         ModelKind::KnownAngle => a.process_noise.unwrap_or(0.002),
     };
-    let mut tracker = tuned::tracker(model, rule, gate, q, a.offset_forward_m, noise, 0.0005);
+    if !(a.turn_jerk >= 0.0 && a.turn_jerk <= 100.0) {
+        bail!("--turn-jerk {} must be between 0 and 100", a.turn_jerk);
+    }
+    let mut tracker = tuned::tracker(&tuned::Settings {
+        model,
+        rule,
+        gate_probability: gate,
+        process_noise: q,
+        turn_jerk: a.turn_jerk,
+        offset_forward_m: a.offset_forward_m,
+        noise,
+        pitch_sigma_rad: 0.0005,
+    });
     let samples: Vec<_> = read
         .rows
         .iter()

@@ -26,6 +26,10 @@ fn main() {
         rule: R::Confirm,
         gate: 0.999,
         process_noise: pn,
+        turn_jerk: std::env::var("JERK")
+            .ok()
+            .and_then(|s| s.parse().ok())
+            .unwrap_or(vcane_core::track::tuned::RANGE_ONLY_TURN_JERK),
         offset_forward_m: hand.nominal_offset_m(),
     };
     for run in suite(hand, &[omega], &[sensor], seeds) {

@@ -15,28 +15,31 @@ fn main() {
         _ => M::KnownAngle,
     };
     let pn: f64 = a[7].parse().unwrap();
-    let runs: Vec<_> = suite(hand, &[omega], &[SensorClass::Camera15], 3)
+    let runs: Vec<_> = suite(hand, &[omega], &[SensorClass::Camera15], 4)
         .into_iter()
         .filter(|r| r.scene == a[1] && r.trajectory == a[2])
         .collect();
     let run = &runs[k];
     let (p, _) = run.simulate().unwrap();
-    let mut t = tuned::tracker(
+    let jerk: f64 = a.get(8).map_or(tuned::RANGE_ONLY_TURN_JERK, |j| j.parse().unwrap());
+    let mut t = tuned::tracker(&tuned::Settings {
         model,
-        DecisionRule::Confirm,
-        0.999,
-        pn,
-        hand.nominal_offset_m(),
-        SensorClass::Camera15.observation_noise(),
-        0.0005,
-    );
+        rule: DecisionRule::Confirm,
+        gate_probability: 0.999,
+        process_noise: pn,
+        turn_jerk: jerk,
+        offset_forward_m: hand.nominal_offset_m(),
+        noise: SensorClass::Camera15.observation_noise(),
+        pitch_sigma_rad: 0.0005,
+    });
     for s in &p.samples {
         let m =
             if model == M::KnownAngle { s.measured } else { RangeSample { pitch_rad: None, ..s.measured } };
         let st = t.push(&m);
         println!(
-            "{:>4} seg {:?} th {:7.2} z {:?} pred {:?} nis {:?} {:?} {}",
+            "{:>4} seed {} seg {:?} th {:7.2} z {:?} pred {:?} nis {:?} {:?} {}",
             s.index,
+            run.seed,
             s.segment,
             s.true_pitch_rad.to_degrees(),
             s.measured.range_m.map(|r| (r * 1e4).round() / 1e4),

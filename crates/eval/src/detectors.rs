@@ -34,8 +34,11 @@ pub enum DetectorSpec {
         rule: DecisionRuleChoice,
         /// Gate probability.
         gate: f64,
-        /// Process noise (relative step noise for gamma-free, plane random walk for known-angle).
+        /// Process noise (relative step noise for gamma-free, plane random walk for known-angle,
+        /// tremor for range-only).
         process_noise: f64,
+        /// Range-only: how freely the hand's speed changes.
+        turn_jerk: f64,
         /// Pivot offset assumed, metres (forward).
         offset_forward_m: f64,
     },
@@ -75,16 +78,17 @@ impl From<ModelChoice> for ModelKind {
 pub fn run_detector(spec: &DetectorSpec, samples: &[RangeSample], noise: ObservationNoise) -> Vec<Feature> {
     match *spec {
         DetectorSpec::SecondDifference { k } => second_difference(samples, noise, k),
-        DetectorSpec::Tracker { model, rule, gate, process_noise, offset_forward_m } => {
-            let mut t = tuned::tracker(
-                model.into(),
-                rule.rule(),
-                gate,
+        DetectorSpec::Tracker { model, rule, gate, process_noise, turn_jerk, offset_forward_m } => {
+            let mut t = tuned::tracker(&tuned::Settings {
+                model: model.into(),
+                rule: rule.rule(),
+                gate_probability: gate,
                 process_noise,
+                turn_jerk,
                 offset_forward_m,
                 noise,
-                0.0005,
-            );
+                pitch_sigma_rad: 0.0005,
+            });
             let strip = model != ModelChoice::KnownAngle;
             samples
                 .iter()
@@ -145,6 +149,7 @@ pub fn standard_detectors() -> Vec<NamedDetector> {
                 rule: DecisionRuleChoice::FirstFailure,
                 gate: 0.99,
                 process_noise: 0.0,
+                turn_jerk: 0.0,
                 offset_forward_m: 0.0,
             },
         },
@@ -155,6 +160,7 @@ pub fn standard_detectors() -> Vec<NamedDetector> {
                 rule: DecisionRuleChoice::FirstFailure,
                 gate: 0.99,
                 process_noise: 0.3,
+                turn_jerk: 0.0,
                 offset_forward_m: 0.0,
             },
         },
@@ -165,6 +171,7 @@ pub fn standard_detectors() -> Vec<NamedDetector> {
                 rule: DecisionRuleChoice::Confirm,
                 gate: 0.999,
                 process_noise: 0.3,
+                turn_jerk: 0.0,
                 offset_forward_m: h.nominal_offset_m(),
             },
         },
@@ -178,6 +185,10 @@ pub fn standard_detectors() -> Vec<NamedDetector> {
                     HandClass::Real => 0.3f64.to_radians(),
                     HandClass::Paper => 0.02f64.to_radians(),
                 },
+                turn_jerk: match h {
+                    HandClass::Real => tuned::RANGE_ONLY_TURN_JERK,
+                    HandClass::Paper => tuned::RANGE_ONLY_TURN_JERK_STEADY,
+                },
                 offset_forward_m: h.nominal_offset_m(),
             },
         },
@@ -188,6 +199,7 @@ pub fn standard_detectors() -> Vec<NamedDetector> {
                 rule: DecisionRuleChoice::FirstFailure,
                 gate: 0.99,
                 process_noise: 0.0,
+                turn_jerk: 0.0,
                 offset_forward_m: h.nominal_offset_m(),
             },
         },
@@ -198,6 +210,7 @@ pub fn standard_detectors() -> Vec<NamedDetector> {
                 rule: DecisionRuleChoice::Confirm,
                 gate: 0.985,
                 process_noise: 0.002,
+                turn_jerk: 0.0,
                 offset_forward_m: h.nominal_offset_m(),
             },
         },

@@ -90,7 +90,16 @@ fn corners(scan: &[RangeSample]) -> Vec<usize> {
 
 fn run(scans: &[Vec<RangeSample>], st: &mut Stats) {
     for scan in scans {
-        let mut t = tuned::tracker(ModelKind::KnownAngle, DecisionRule::Confirm, 0.99, 0.002, 0.0, SICK, 0.0);
+        let mut t = tuned::tracker(&tuned::Settings {
+            model: ModelKind::KnownAngle,
+            rule: DecisionRule::Confirm,
+            gate_probability: 0.99,
+            process_noise: 0.002,
+            turn_jerk: 0.0,
+            offset_forward_m: 0.0,
+            noise: SICK,
+            pitch_sigma_rad: 0.0,
+        });
         let mut feats = Vec::new();
         for s in scan {
             let step = t.push(s);

@@ -6,10 +6,13 @@
 //! [tracker]
 //! model = "auto"            # auto | known-angle | range-only | gamma-free
 //! rule = "confirm"          # confirm | paper
-//! gate = 0.985              # gate probability (0.99 is the paper's)
+//! # gate = 0.985            # gate probability; default per model: 0.985 known-angle,
+//!                           # 0.999 range-only and gamma-free, 0.99 with the paper's rule
 //! noise = "camera"          # camera (Eq 12 of the prototype) | const:SIGMA_M[,REL]
 //! offset_forward_m = 0.13   # sensor ahead of the wrist axis
 //! tremor_deg = 0.3          # range-only: hand tremor allowed
+//! turn_jerk = 0.1           # range-only: how freely the hand's speed changes (1 = a smooth,
+//!                           # steady pivot slowing into its turnarounds)
 //!
 //! [cue.range]               # the continuous range cue
 //! near_m = 0.3
@@ -38,14 +41,17 @@ pub struct TrackerSettings {
     pub model: String,
     /// `confirm` or `paper`.
     pub rule: String,
-    /// Gate probability.
-    pub gate: f64,
+    /// Gate probability; `None` takes the tuned one for the model and rule
+    /// ([`tuned::default_gate`]).
+    pub gate: Option<f64>,
     /// `camera` or `const:SIGMA_M[,REL]`.
     pub noise: String,
     /// Sensor ahead of the wrist axis, metres.
     pub offset_forward_m: f64,
     /// Tremor the range-only model allows, degrees.
     pub tremor_deg: f64,
+    /// How freely the range-only model lets the hand's speed change.
+    pub turn_jerk: f64,
 }
 
 impl Default for TrackerSettings {
@@ -53,10 +59,11 @@ impl Default for TrackerSettings {
         TrackerSettings {
             model: "auto".into(),
             rule: "confirm".into(),
-            gate: 0.985,
+            gate: None,
             noise: "camera".into(),
             offset_forward_m: 0.13,
             tremor_deg: 0.3,
+            turn_jerk: tuned::RANGE_ONLY_TURN_JERK,
         }
     }
 }
@@ -170,8 +177,13 @@ impl Config {
         self.patterns()?;
         self.observation_noise()?;
         let t = &self.tracker;
-        if !(t.gate > 0.5 && t.gate < 1.0) {
-            return Err(format!("tracker.gate {} must be between 0.5 and 1", t.gate));
+        if let Some(g) = t.gate
+            && !(g > 0.5 && g < 1.0)
+        {
+            return Err(format!("tracker.gate {g} must be between 0.5 and 1"));
+        }
+        if !(t.turn_jerk >= 0.0 && t.turn_jerk <= 100.0) {
+            return Err(format!("tracker.turn_jerk {} must be between 0 and 100", t.turn_jerk));
         }
         if !["auto", "known-angle", "range-only", "gamma-free"].contains(&t.model.as_str()) {
             return Err(format!(
@@ -235,7 +247,16 @@ impl Config {
             _ => (ModelKind::RangeOnly, t.tremor_deg.to_radians()),
         };
         let rule = if t.rule == "paper" { DecisionRule::FirstFailure } else { DecisionRule::Confirm };
-        Ok(tuned::tracker(model, rule, t.gate, process_noise, t.offset_forward_m, noise, 0.0005))
+        Ok(tuned::tracker(&tuned::Settings {
+            model,
+            rule,
+            gate_probability: t.gate.unwrap_or(tuned::default_gate(model, rule)),
+            process_noise,
+            turn_jerk: t.turn_jerk,
+            offset_forward_m: t.offset_forward_m,
+            noise,
+            pitch_sigma_rad: 0.0005,
+        }))
     }
 }
 
@@ -248,8 +269,7 @@ mod tests {
         let text = Config::defaults_toml();
         assert!(text.contains("[cue.patterns]") && text.contains("jump_farther"));
         assert_eq!(Config::from_toml(&text, "c.toml").unwrap(), Config::default());
-        let bad = text.replace("gate = 0.985", "gate = \"high\"");
-        let e = Config::from_toml(&bad, "c.toml").unwrap_err();
+        let e = Config::from_toml("[tracker]\ngate = \"high\"\n", "c.toml").unwrap_err();
         assert!(e.starts_with("c.toml:") && e.contains("gate") || e.contains("invalid type"), "{e}");
         let e = Config::from_toml("[cue.patterns]\ncrease = []\n", "c.toml").unwrap_err();
         assert!(e.contains("cue.patterns.crease"), "{e}");

@@ -28,7 +28,7 @@
 //! surface (a riser, a tread, a curb) from its first readings instead of leaving it to two noisy
 //! ones. The rest of the bank keeps the generic spread for ramps and obstacles.
 
-use nalgebra::{Matrix3, Vector3};
+use nalgebra::{Matrix4, Vector3, Vector4};
 
 use super::{PlaneModel, Prediction};
 
@@ -63,14 +63,18 @@ struct HandAngle {
     omega: f64,
 }
 
+/// Angle over which a hand slows into a turnaround, radians (the scale of
+/// [`RangeOnly::turn_jerk`]).
+const TURN_RAD: f64 = 0.26;
+
 /// Weight below which a hypothesis is dropped.
 const PRUNE: f64 = 1e-6;
 
 /// One hypothesis of the bank.
 #[derive(Clone, Copy, Debug, PartialEq)]
 struct Hyp {
-    x: Vector3<f64>,
-    p: Matrix3<f64>,
+    x: Vector4<f64>,
+    p: Matrix4<f64>,
     w: f64,
     prior: Option<Prior>,
 }
@@ -78,16 +82,16 @@ struct Hyp {
 /// The prior of the last prediction.
 #[derive(Clone, Copy, Debug, PartialEq)]
 struct Prior {
-    x: Vector3<f64>,
-    p: Matrix3<f64>,
-    grad: Vector3<f64>,
+    x: Vector4<f64>,
+    p: Matrix4<f64>,
+    grad: Vector4<f64>,
     h: f64,
     s: f64,
 }
 
 const DEAD: Hyp = Hyp {
-    x: Vector3::new(0.0, 0.0, 0.0),
-    p: Matrix3::new(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0),
+    x: Vector4::new(0.0, 0.0, 0.0, 0.0),
+    p: Matrix4::new(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0),
     w: 0.0,
     prior: None,
 };
@@ -115,6 +119,8 @@ pub struct RangeOnly {
     pub tremor_rad: f64,
     /// Relative change of the angular step per sample (speed variation).
     pub rate_noise: f64,
+    /// How freely the hand's angular acceleration changes (see [`RangeOnly::new`]).
+    pub turn_jerk: f64,
 }
 
 /// `[rho, psi, omega]` for the second of two pivot-frame ranges one step `omega` apart:
@@ -129,7 +135,13 @@ fn solve2(d1: f64, d2: f64, omega: f64) -> Option<Vector3<f64>> {
 impl RangeOnly {
     /// A fresh model; `omega0` is the first guess of the angular step per sample, radians
     /// (taken with a 100 % uncertainty, then learned).
-    pub fn new(offset_forward_m: f64, tremor_rad: f64, rate_noise: f64, omega0: f64) -> Self {
+    ///
+    /// `turn_jerk` lets the angular step change smoothly, as a hand does when it slows into a
+    /// turnaround and speeds up out of it: 1 allows a hand that goes from its full speed to a
+    /// standstill over about 15 deg (a lab pivot's smooth turnarounds), 0 keeps the step steady
+    /// but for `rate_noise`. A larger value follows turnarounds and absorbs more of the gentle
+    /// creases too (measured on `vcane eval`).
+    pub fn new(offset_forward_m: f64, tremor_rad: f64, rate_noise: f64, omega0: f64, turn_jerk: f64) -> Self {
         RangeOnly {
             bank: [DEAD; BANK],
             first: None,
@@ -143,6 +155,7 @@ impl RangeOnly {
             offset_forward_m,
             tremor_rad,
             rate_noise,
+            turn_jerk,
         }
     }
 
@@ -157,7 +170,7 @@ impl RangeOnly {
     }
 
     /// Predicted range and its gradient for a state.
-    fn observe(&self, x: &Vector3<f64>) -> Option<(f64, Vector3<f64>)> {
+    fn observe(&self, x: &Vector4<f64>) -> Option<(f64, Vector4<f64>)> {
         let (rho, psi) = (x[0], x[1]);
         let (s, c) = libm::sincos(psi);
         if c < 0.03 || !(rho > 0.0) {
@@ -166,10 +179,29 @@ impl RangeOnly {
         let ic = 1.0 / c;
         let h = rho * ic - self.offset_forward_m;
         let slope = rho * s * ic * ic;
-        (h > 0.0).then_some((h, Vector3::new(ic, slope, 0.0)))
+        (h > 0.0).then_some((h, Vector4::new(ic, slope, 0.0, 0.0)))
     }
 
-    fn tremor_var(&self, grad: &Vector3<f64>) -> f64 {
+    /// The hand's step magnitude the jerk noise is relative to, radians per sample.
+    fn speed_scale(&self) -> f64 {
+        if self.speed_known { self.speed } else { libm::fabs(self.omega) }
+    }
+
+    /// A hypothesis from the newest pivot-frame range `d2` (variance `r_m2`), the beam's angle
+    /// to the plane's normal `psi` (variance `var_psi`) and the step `omega`, with weight `w`.
+    fn start(&self, d2: f64, r_m2: f64, psi: f64, var_psi: f64, omega: f64, w: f64) -> Hyp {
+        let (sp, cp) = libm::sincos(psi);
+        // rho = d2 cos(psi): Jacobian from (d2, psi, omega, alpha).
+        let mut j = Matrix4::identity();
+        j[(0, 0)] = cp;
+        j[(0, 1)] = -d2 * sp;
+        let speed = self.speed_scale();
+        let a = self.turn_jerk * speed * speed / TURN_RAD;
+        let sig = Matrix4::from_diagonal(&Vector4::new(r_m2, var_psi, self.omega_var, a * a));
+        Hyp { x: Vector4::new(d2 * cp, psi, omega, 0.0), p: j * sig * j.transpose(), w, prior: None }
+    }
+
+    fn tremor_var(&self, grad: &Vector4<f64>) -> f64 {
         grad[1] * grad[1] * self.tremor_rad * self.tremor_rad
     }
 }
@@ -237,15 +269,7 @@ impl PlaneModel for RangeOnly {
                     let s = r1 + dd2 * dd2 * r_m2 + dpsi * dpsi * var + dw * dw * self.omega_var;
                     let nu = d1 - p1;
                     let lik = libm::exp(-0.5 * nu * nu / s);
-                    let (sp, cp) = (libm::sin(psi), libm::cos(psi));
-                    let j = Matrix3::new(cp, -d2 * sp, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0);
-                    let sig = Matrix3::from_diagonal(&Vector3::new(r_m2, var, self.omega_var));
-                    self.bank[n_m] = Hyp {
-                        x: Vector3::new(d2 * cp, psi, h.omega),
-                        p: j * sig * j.transpose(),
-                        w: lik,
-                        prior: None,
-                    };
+                    self.bank[n_m] = self.start(d2, r_m2, psi, var, h.omega, lik);
                     n_m += 1;
                 }
                 if n_m > 0 {
@@ -261,14 +285,9 @@ impl PlaneModel for RangeOnly {
         for k in 0..n_g {
             let off = (k as f64 - (n_g as f64 - 1.0) / 2.0) * spacing;
             let psi = (x0[1] + off).clamp(-limit, limit);
-            let (sp, cp) = (libm::sin(psi), libm::cos(psi));
-            // rho = d2 cos(psi): Jacobian from (d2, psi, omega).
-            let j = Matrix3::new(cp, -d2 * sp, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0);
-            let sig = Matrix3::from_diagonal(&Vector3::new(r_m2, spacing * spacing, self.omega_var));
             let w = libm::exp(-0.5 * (off / sd) * (off / sd));
             g_total += w;
-            self.bank[n_m + k] =
-                Hyp { x: Vector3::new(d2 * cp, psi, x0[2]), p: j * sig * j.transpose(), w, prior: None };
+            self.bank[n_m + k] = self.start(d2, r_m2, psi, spacing * spacing, x0[2], w);
         }
         for h in &mut self.bank[n_m..] {
             h.w *= (1.0 - m_share) / g_total;
@@ -285,7 +304,17 @@ impl PlaneModel for RangeOnly {
     }
 
     fn predict(&mut self, _pitch_rad: Option<f64>) -> Option<Prediction> {
-        let f = Matrix3::new(1.0, 0.0, 0.0, 0.0, 1.0, 1.0, 0.0, 0.0, 1.0);
+        let f = Matrix4::new(
+            1.0, 0.0, 0.0, 0.0, //
+            0.0, 1.0, 1.0, 0.5, //
+            0.0, 0.0, 1.0, 1.0, //
+            0.0, 0.0, 0.0, 1.0,
+        );
+        // The acceleration is a random walk: slowing from a step `w` to a standstill over `n =
+        // TURN_RAD / w` samples takes a deceleration of `w / n`, which a noise of `w / n^1.5`
+        // per sample reaches within about `n` samples.
+        let w = self.speed_scale();
+        let jerk = self.turn_jerk * w * libm::pow(w / TURN_RAD, 1.5);
         let (mut mean, mut second, mut wsum) = (0.0, 0.0, 0.0);
         for k in 0..BANK {
             let hyp = self.bank[k];
@@ -296,6 +325,7 @@ impl PlaneModel for RangeOnly {
             let mut pp = f * hyp.p * f.transpose();
             let q = self.rate_noise * xp[2];
             pp[(2, 2)] += q * q;
+            pp[(3, 3)] += jerk * jerk;
             match self.observe(&xp) {
                 Some((h, g)) => {
                     let s = (g.transpose() * pp * g)[0] + self.tremor_var(&g);
@@ -335,7 +365,7 @@ impl PlaneModel for RangeOnly {
             expo[k] = -0.5 * nu * nu / var[k];
             // Iterated EKF: re-linearise at the updated state.
             let (mut x, mut g, mut hx) = (xp, grad, h);
-            let mut gain = Vector3::zeros();
+            let mut gain = Vector4::zeros();
             let mut ph = pp * g;
             for _ in 0..3 {
                 let r = r_m2 + self.tremor_var(&g);
@@ -432,7 +462,7 @@ mod tests {
     /// the angle ambiguous (a wall seen nearly head-on).
     fn converges(psi0: f64, guess: f64) {
         let (rho, w) = (2.0f64, 0.006f64);
-        let mut m = RangeOnly::new(0.0, 0.0, 0.01, guess * w);
+        let mut m = RangeOnly::new(0.0, 0.0, 0.01, guess * w, 0.0);
         let r = 1e-6; // 1 mm
         let d = |i: usize| rho / (psi0 + w * i as f64).cos();
         for i in 0..2 {
@@ -453,7 +483,7 @@ mod tests {
     #[test]
     fn a_new_track_starts_from_the_long_run_step_when_the_last_one_lost_it() {
         let (w, r) = (0.008f64, 1e-6);
-        let mut m = RangeOnly::new(0.0, 0.0, 0.02, 0.01);
+        let mut m = RangeOnly::new(0.0, 0.0, 0.02, 0.01, 0.0);
         // A floor seen at a steep angle fixes the step well.
         let d = |i: usize| 1.0 / (1.0 + w * i as f64).cos();
         for i in 0..2 {
@@ -486,7 +516,7 @@ mod tests {
         // A steep floor and a step known only to 100 %: the hypotheses disagree by ~10 % of range.
         let (psi0, w, r) = (1.2f64, 0.05f64, 1e-6);
         let start = |known: bool| {
-            let mut m = RangeOnly::new(0.0, 0.0, 0.02, w);
+            let mut m = RangeOnly::new(0.0, 0.0, 0.02, w, 0.0);
             m.speed_known = known;
             m.init(None, 1.0 / psi0.cos(), r);
             m.init(None, 1.0 / (psi0 + 0.3 * w).cos(), r);
@@ -515,7 +545,7 @@ mod tests {
         let (w, r) = (0.02f64, 1e-4);
         let edge = (0..200).find(|&i| floor_then_wall(i, w) > floor_then_wall(i + 1, w)).unwrap() + 1;
         let first_spread = |carry: bool| {
-            let mut m = RangeOnly::new(0.0, 0.0, 0.02, w);
+            let mut m = RangeOnly::new(0.0, 0.0, 0.02, w, 0.0);
             for i in 0..edge {
                 m.at_sample(i as u64);
                 if i < 2 {

@@ -105,3 +105,42 @@ fn eq12_noise_runs_with_the_prototype() {
         t.push(s);
     }
 }
+
+/// A wall 2 m ahead seen from 35 deg below its normal up to the turnaround and back, the hand
+/// slowing linearly to a standstill over its last 15 deg and speeding up again (the simulator's
+/// eased turnaround), at 7 deg/s and 15 Hz; readings exact but for a fixed +-3 mm pattern.
+fn wall_turnaround() -> Vec<RangeSample> {
+    let w = (7.0f64 / 15.0).to_radians();
+    let ease = 15f64.to_radians();
+    let n = (2.0 * ease / w) as usize; // samples to slow down from w to 0
+    let mut omegas = Vec::new();
+    omegas.extend(core::iter::repeat_n(w, 60));
+    // Linear ramp from w through 0 to -w over 2n samples.
+    omegas.extend((0..2 * n).map(|k| w * (1.0 - (k as f64 + 0.5) / n as f64)));
+    omegas.extend(core::iter::repeat_n(-w, 60));
+    let mut psi = -35f64.to_radians();
+    omegas
+        .iter()
+        .enumerate()
+        .map(|(i, dw)| {
+            psi += dw;
+            let wobble = [0.003, -0.002, 0.0, 0.002, -0.003][i % 5];
+            RangeSample::new(i as f64 / 15.0, 2.0 / libm::cos(psi) + wobble)
+        })
+        .collect()
+}
+
+#[test]
+fn range_only_follows_a_smooth_turnaround_only_when_the_speed_may_change() {
+    let samples = wall_turnaround();
+    let features = |turn_jerk: f64| {
+        let mut c = cfg(DecisionRule::Confirm);
+        c.cusum = Cusum::DEFAULT;
+        let mut t = Tracker::new(RangeOnly::new(0.0, 0.0, 0.02, 0.01, turn_jerk), c);
+        samples.iter().filter_map(|s| t.push(s).feature).count()
+    };
+    // A steady-speed model takes the slowing hand for a change of surface...
+    assert!(features(0.0) > 0, "the rigid model should be fooled here");
+    // ...one that lets the speed change smoothly follows it through the reversal.
+    assert_eq!(features(1.0), 0);
+}

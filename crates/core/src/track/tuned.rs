@@ -33,43 +33,78 @@ pub const RANGE_ONLY_RATE_NOISE: f64 = 0.02;
 /// (0.57 deg: 8.6 deg/s at 15 Hz), taken with a 100 % uncertainty.
 pub const RANGE_ONLY_FIRST_STEP_RAD: f64 = 0.01;
 
+/// How hard the range-only model lets the hand's angular acceleration change for a real hand
+/// ([`RangeOnly::new`]'s `turn_jerk`): more follows turnarounds but absorbs short creases
+/// (`vcane eval`: 0.1 cuts false alarms by a third for 3 points of recall).
+pub const RANGE_ONLY_TURN_JERK: f64 = 0.1;
+
+/// The same for a steady pivot (a lab rig or a practised, smooth sweep): its turnarounds are
+/// its only changes of speed.
+pub const RANGE_ONLY_TURN_JERK_STEADY: f64 = 1.0;
+
+/// The gate probability `vcane eval` tuned for a model and rule: the paper's 0.99 with its rule;
+/// with confirmation 0.985 for the known-angle model, 0.999 for the range-only models (whose
+/// predictions are looser, so a wider gate keeps their false alarms down).
+pub fn default_gate(model: ModelKind, rule: DecisionRule) -> f64 {
+    match (rule, model) {
+        (DecisionRule::FirstFailure, _) => 0.99,
+        (DecisionRule::Confirm, ModelKind::KnownAngle) => 0.985,
+        (DecisionRule::Confirm, _) => 0.999,
+    }
+}
+
+/// Everything that defines a tuned tracker.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Settings {
+    /// The plane model.
+    pub model: ModelKind,
+    /// The decision rule.
+    pub rule: DecisionRule,
+    /// Probability that a sample on the tracked plane passes the gate.
+    pub gate_probability: f64,
+    /// Per model: the relative step noise of the gamma-free model, the plane's random walk for
+    /// the known-angle model (metres and radians per sample), the RMS tremor angle per sample for
+    /// the range-only model (radians).
+    pub process_noise: f64,
+    /// Range-only: how freely the hand's speed changes ([`RANGE_ONLY_TURN_JERK`]).
+    pub turn_jerk: f64,
+    /// The sensor's assumed offset ahead of the pivot, metres.
+    pub offset_forward_m: f64,
+    /// The observation noise.
+    pub noise: ObservationNoise,
+    /// Known-angle: the noise of a known pitch, radians.
+    pub pitch_sigma_rad: f64,
+}
+
 /// A tracker.
-///
-/// `process_noise` means, per model: the relative step noise of the gamma-free model, the
-/// plane's random walk for the known-angle model (metres and radians per sample), the RMS tremor
-/// angle per sample for the range-only model (radians). `offset_forward_m` is the sensor's
-/// assumed offset ahead of the pivot; `pitch_sigma_rad` the noise of a known pitch.
-pub fn tracker(
-    model: ModelKind,
-    rule: DecisionRule,
-    gate_probability: f64,
-    process_noise: f64,
-    offset_forward_m: f64,
-    noise: ObservationNoise,
-    pitch_sigma_rad: f64,
-) -> Tracker<AnyModel> {
-    let m = match model {
-        ModelKind::GammaFree => AnyModel::GammaFree(GammaFree::new(offset_forward_m, process_noise)),
+pub fn tracker(s: &Settings) -> Tracker<AnyModel> {
+    let m = match s.model {
+        ModelKind::GammaFree => AnyModel::GammaFree(GammaFree::new(s.offset_forward_m, s.process_noise)),
         ModelKind::KnownAngle => {
-            AnyModel::KnownAngle(KnownAngle::new(offset_forward_m, 0.0, process_noise, pitch_sigma_rad))
+            AnyModel::KnownAngle(KnownAngle::new(s.offset_forward_m, 0.0, s.process_noise, s.pitch_sigma_rad))
         }
         ModelKind::RangeOnly => AnyModel::RangeOnly(RangeOnly::new(
-            offset_forward_m,
-            process_noise,
+            s.offset_forward_m,
+            s.process_noise,
             RANGE_ONLY_RATE_NOISE,
             RANGE_ONLY_FIRST_STEP_RAD,
+            s.turn_jerk,
         )),
     };
     Tracker::new(
         m,
         TrackerConfig {
-            noise,
-            gate_probability,
-            confirm_gate_probability: gate_probability.max(CONFIRM_GATE),
-            rule,
+            noise: s.noise,
+            gate_probability: s.gate_probability,
+            confirm_gate_probability: s.gate_probability.max(CONFIRM_GATE),
+            rule: s.rule,
             max_gap_samples: 2,
             cusum: Cusum::DEFAULT,
-            max_feature_range_m: if model == ModelKind::RangeOnly { RANGE_ONLY_MAX_M } else { f64::INFINITY },
+            max_feature_range_m: if s.model == ModelKind::RangeOnly {
+                RANGE_ONLY_MAX_M
+            } else {
+                f64::INFINITY
+            },
         },
     )
 }
@@ -147,9 +182,21 @@ mod tests {
     #[test]
     fn range_only_edges_are_reported_within_the_design_range_only() {
         let n = ObservationNoise::Constant { sigma_m: 0.01, relative: 0.0 };
-        let t = tracker(ModelKind::RangeOnly, DecisionRule::Confirm, 0.999, 0.005, 0.1, n, 0.0);
+        let mut s = Settings {
+            model: ModelKind::RangeOnly,
+            rule: DecisionRule::Confirm,
+            gate_probability: 0.999,
+            process_noise: 0.005,
+            turn_jerk: RANGE_ONLY_TURN_JERK,
+            offset_forward_m: 0.1,
+            noise: n,
+            pitch_sigma_rad: 0.0,
+        };
+        let t = tracker(&s);
         assert_eq!(t.config().max_feature_range_m, RANGE_ONLY_MAX_M);
-        let t = tracker(ModelKind::KnownAngle, DecisionRule::Confirm, 0.985, 0.002, 0.1, n, 0.0005);
+        s.model = ModelKind::KnownAngle;
+        s.gate_probability = 0.985;
+        let t = tracker(&s);
         assert_eq!(t.config().max_feature_range_m, f64::INFINITY);
         assert_eq!(t.config().confirm_gate_probability, CONFIRM_GATE);
     }
