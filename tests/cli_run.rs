@@ -109,6 +109,8 @@ fn csv_source_detect_and_config_errors() {
     assert!(!o.status.success() && err(&o).contains("bad.csv:3"), "{}", err(&o));
     let o = vcane(&["detect", "--input", p(&bad), "--keep-going"]);
     assert!(o.status.success() && err(&o).contains("skipped"), "{}", err(&o));
+    let o = vcane(&["detect", "--input", p(&csv), "--model", "range-only", "--turn-jerk", "-1"]);
+    assert!(!o.status.success() && err(&o).contains("--turn-jerk"), "{}", err(&o));
     // Configuration: defaults print and parse back; a malformed one names the line.
     let o = vcane(&["config", "--print-defaults"]);
     assert!(o.status.success());
@@ -119,6 +121,9 @@ fn csv_source_detect_and_config_errors() {
     std::fs::write(&cfg, "[tracker]\ngate = 2.0\n").unwrap();
     let o = vcane(&["run", "--source", &format!("csv:{}", p(&csv)), "--cue", "none", "--config", p(&cfg)]);
     assert!(!o.status.success() && err(&o).contains("tracker.gate"), "{}", err(&o));
+    std::fs::write(&cfg, "[tracker]\nturn_jerk = -0.5\n").unwrap();
+    let o = vcane(&["config", "--check", p(&cfg)]);
+    assert!(!o.status.success() && err(&o).contains("tracker.turn_jerk"), "{}", err(&o));
     std::fs::write(&cfg, "[tracker\n").unwrap();
     let o = vcane(&["config", "--check", p(&cfg)]);
     assert!(!o.status.success() && err(&o).contains("c.toml:1"), "{}", err(&o));

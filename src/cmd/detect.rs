@@ -73,7 +73,7 @@ pub struct DetectArgs {
     /// a turnaround (0 = steady but for a 2 % drift per sample; 1 = slowing from full speed to a
     /// standstill over about 15 deg, right for a steady, smooth pivot). More follows
     /// turnarounds without false alarms but misses more short creases.
-    #[arg(long, default_value_t = tuned::RANGE_ONLY_TURN_JERK, value_name = "J")]
+    #[arg(long, default_value_t = tuned::RANGE_ONLY_TURN_JERK, value_name = "J", allow_hyphen_values = true)]
     turn_jerk: f64,
     /// Write features here (JSON Lines) instead of standard output.
     #[arg(long, value_name = "FILE")]
