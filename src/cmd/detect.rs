@@ -126,8 +126,8 @@ pub fn run(a: DetectArgs) -> Result<()> {
         ModelKind::GammaFree => a.process_noise.unwrap_or(0.3),
         ModelKind::KnownAngle => a.process_noise.unwrap_or(0.002),
     };
-    if !(a.turn_jerk >= 0.0 && a.turn_jerk <= 100.0) {
-        bail!("--turn-jerk {} must be between 0 and 100", a.turn_jerk);
+    if !(0.0..=tuned::TURN_JERK_MAX).contains(&a.turn_jerk) {
+        bail!("--turn-jerk {} must be between 0 and {}", a.turn_jerk, tuned::TURN_JERK_MAX);
     }
     let mut tracker = tuned::tracker(&tuned::Settings {
         model,
@@ -137,7 +137,7 @@ pub fn run(a: DetectArgs) -> Result<()> {
         turn_jerk: a.turn_jerk,
         offset_forward_m: a.offset_forward_m,
         noise,
-        pitch_sigma_rad: 0.0005,
+        pitch_sigma_rad: tuned::PITCH_SIGMA_RAD,
     });
     let samples: Vec<_> = read
         .rows

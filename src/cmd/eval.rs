@@ -5,7 +5,8 @@ use std::path::PathBuf;
 use anyhow::{Context, Result, bail};
 use clap::Args;
 use serde::Serialize;
-use vcane_eval::detectors::standard_detectors;
+use vcane_core::track::tuned;
+use vcane_eval::detectors::{DetectorSpec, ModelChoice, standard_detectors};
 use vcane_eval::plot::{Chart, Series, Style, render_svg};
 use vcane_eval::suite::{HandClass, RunResult, SensorClass, Summary, evaluate, suite, summarise};
 
@@ -32,6 +33,10 @@ pub struct EvalArgs {
     /// Only these detectors (comma-separated names; see the table).
     #[arg(long, value_name = "NAMES")]
     detectors: Option<String>,
+    /// The range-only detector's turn jerk for the real hand (how freely the hand's speed may
+    /// change; see `vcane detect --help`) [default: the tuned 0.1].
+    #[arg(long, value_name = "J")]
+    turn_jerk: Option<f64>,
 }
 
 #[derive(Serialize)]
@@ -51,6 +56,16 @@ pub fn run(a: EvalArgs) -> Result<()> {
         dets.retain(|d| want.contains(&d.name));
         if dets.is_empty() {
             bail!("--detectors {list}: none known (known: {})", names().join(", "));
+        }
+    }
+    if let Some(j) = a.turn_jerk {
+        if !(0.0..=tuned::TURN_JERK_MAX).contains(&j) {
+            bail!("--turn-jerk {j} must be between 0 and {}", tuned::TURN_JERK_MAX);
+        }
+        for d in &mut dets {
+            if let DetectorSpec::Tracker { model: ModelChoice::RangeOnly, turn_jerk, .. } = &mut d.real {
+                *turn_jerk = j;
+            }
         }
     }
     let names: Vec<&str> = dets.iter().map(|d| d.name).collect();

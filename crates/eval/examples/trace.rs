@@ -30,7 +30,7 @@ fn main() {
         turn_jerk: jerk,
         offset_forward_m: hand.nominal_offset_m(),
         noise: SensorClass::Camera15.observation_noise(),
-        pitch_sigma_rad: 0.0005,
+        pitch_sigma_rad: tuned::PITCH_SIGMA_RAD,
     });
     for s in &p.samples {
         let m =

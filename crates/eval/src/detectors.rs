@@ -87,7 +87,7 @@ pub fn run_detector(spec: &DetectorSpec, samples: &[RangeSample], noise: Observa
                 turn_jerk,
                 offset_forward_m,
                 noise,
-                pitch_sigma_rad: 0.0005,
+                pitch_sigma_rad: tuned::PITCH_SIGMA_RAD,
             });
             let strip = model != ModelChoice::KnownAngle;
             samples
@@ -141,78 +141,60 @@ use crate::suite::{HandClass, NamedDetector};
 /// The detectors `vcane eval` compares, baselines first.
 pub fn standard_detectors() -> Vec<NamedDetector> {
     vec![
-        NamedDetector { name: "second-difference", spec: |_| DetectorSpec::SecondDifference { k: 4.0 } },
-        NamedDetector {
-            name: "paper",
-            spec: |_| DetectorSpec::Tracker {
-                model: ModelChoice::GammaFree,
-                rule: DecisionRuleChoice::FirstFailure,
-                gate: 0.99,
-                process_noise: 0.0,
-                turn_jerk: 0.0,
-                offset_forward_m: 0.0,
+        NamedDetector::new("second-difference", |_| DetectorSpec::SecondDifference { k: 4.0 }),
+        NamedDetector::new("paper", |_| DetectorSpec::Tracker {
+            model: ModelChoice::GammaFree,
+            rule: DecisionRuleChoice::FirstFailure,
+            gate: 0.99,
+            process_noise: 0.0,
+            turn_jerk: 0.0,
+            offset_forward_m: 0.0,
+        }),
+        NamedDetector::new("paper+process-noise", |_| DetectorSpec::Tracker {
+            model: ModelChoice::GammaFree,
+            rule: DecisionRuleChoice::FirstFailure,
+            gate: 0.99,
+            process_noise: 0.3,
+            turn_jerk: 0.0,
+            offset_forward_m: 0.0,
+        }),
+        NamedDetector::new("gamma-free+confirm", |h| DetectorSpec::Tracker {
+            model: ModelChoice::GammaFree,
+            rule: DecisionRuleChoice::Confirm,
+            gate: 0.999,
+            process_noise: 0.3,
+            turn_jerk: 0.0,
+            offset_forward_m: h.nominal_offset_m(),
+        }),
+        NamedDetector::new("range-only", |h| DetectorSpec::Tracker {
+            model: ModelChoice::RangeOnly,
+            rule: DecisionRuleChoice::Confirm,
+            gate: 0.999,
+            process_noise: match h {
+                HandClass::Real => 0.3f64.to_radians(),
+                HandClass::Paper => 0.02f64.to_radians(),
             },
-        },
-        NamedDetector {
-            name: "paper+process-noise",
-            spec: |_| DetectorSpec::Tracker {
-                model: ModelChoice::GammaFree,
-                rule: DecisionRuleChoice::FirstFailure,
-                gate: 0.99,
-                process_noise: 0.3,
-                turn_jerk: 0.0,
-                offset_forward_m: 0.0,
+            turn_jerk: match h {
+                HandClass::Real => tuned::RANGE_ONLY_TURN_JERK,
+                HandClass::Paper => tuned::RANGE_ONLY_TURN_JERK_STEADY,
             },
-        },
-        NamedDetector {
-            name: "gamma-free+confirm",
-            spec: |h| DetectorSpec::Tracker {
-                model: ModelChoice::GammaFree,
-                rule: DecisionRuleChoice::Confirm,
-                gate: 0.999,
-                process_noise: 0.3,
-                turn_jerk: 0.0,
-                offset_forward_m: h.nominal_offset_m(),
-            },
-        },
-        NamedDetector {
-            name: "range-only",
-            spec: |h| DetectorSpec::Tracker {
-                model: ModelChoice::RangeOnly,
-                rule: DecisionRuleChoice::Confirm,
-                gate: 0.999,
-                process_noise: match h {
-                    HandClass::Real => 0.3f64.to_radians(),
-                    HandClass::Paper => 0.02f64.to_radians(),
-                },
-                turn_jerk: match h {
-                    HandClass::Real => tuned::RANGE_ONLY_TURN_JERK,
-                    HandClass::Paper => tuned::RANGE_ONLY_TURN_JERK_STEADY,
-                },
-                offset_forward_m: h.nominal_offset_m(),
-            },
-        },
-        NamedDetector {
-            name: "known-angle, paper rule",
-            spec: |h| DetectorSpec::Tracker {
-                model: ModelChoice::KnownAngle,
-                rule: DecisionRuleChoice::FirstFailure,
-                gate: 0.99,
-                process_noise: 0.0,
-                turn_jerk: 0.0,
-                offset_forward_m: h.nominal_offset_m(),
-            },
-        },
-        NamedDetector {
-            name: "known-angle+confirm",
-            spec: |h| DetectorSpec::Tracker {
-                model: ModelChoice::KnownAngle,
-                rule: DecisionRuleChoice::Confirm,
-                gate: 0.985,
-                process_noise: 0.002,
-                turn_jerk: 0.0,
-                offset_forward_m: h.nominal_offset_m(),
-            },
-        },
+            offset_forward_m: h.nominal_offset_m(),
+        }),
+        NamedDetector::new("known-angle, paper rule", |h| DetectorSpec::Tracker {
+            model: ModelChoice::KnownAngle,
+            rule: DecisionRuleChoice::FirstFailure,
+            gate: 0.99,
+            process_noise: 0.0,
+            turn_jerk: 0.0,
+            offset_forward_m: h.nominal_offset_m(),
+        }),
+        NamedDetector::new("known-angle+confirm", |h| DetectorSpec::Tracker {
+            model: ModelChoice::KnownAngle,
+            rule: DecisionRuleChoice::Confirm,
+            gate: 0.985,
+            process_noise: 0.002,
+            turn_jerk: 0.0,
+            offset_forward_m: h.nominal_offset_m(),
+        }),
     ]
 }

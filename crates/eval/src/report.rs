@@ -35,7 +35,8 @@ pub fn table_by<K: Ord>(results: &[RunResult], key: impl Fn(&RunResult) -> (K, S
 }
 
 /// The standard report: per detector and hand; then per detector, hand and angular speed; then
-/// per detector, hand and sensor; then per detector, hand and hazard class.
+/// per detector, hand and sensor; per detector, hand and trajectory; per detector, hand and
+/// scene.
 pub fn standard(results: &[RunResult], detector_order: &[&str]) -> String {
     let pos = |d: &str| detector_order.iter().position(|x| *x == d).unwrap_or(usize::MAX);
     let mut out = String::new();
@@ -55,6 +56,20 @@ pub fn standard(results: &[RunResult], detector_order: &[&str]) -> String {
         (
             (pos(r.detector), r.run.hand, r.run.sensor),
             format!("{} / {} / {}", r.detector, r.run.hand.name(), r.run.sensor.name()),
+        )
+    });
+    let _ = writeln!(out, "\n### By trajectory\n");
+    out += &table_by(results, |r| {
+        (
+            (pos(r.detector), r.run.hand, r.run.trajectory),
+            format!("{} / {} / {}", r.detector, r.run.hand.name(), r.run.trajectory),
+        )
+    });
+    let _ = writeln!(out, "\n### By scene\n");
+    out += &table_by(results, |r| {
+        (
+            (pos(r.detector), r.run.hand, r.run.scene),
+            format!("{} / {} / {}", r.detector, r.run.hand.name(), r.run.scene),
         )
     });
     out

@@ -225,8 +225,25 @@ pub fn suite(hand: HandClass, omegas_deg_s: &[f64], sensors: &[SensorClass], see
 pub struct NamedDetector {
     /// Name for tables.
     pub name: &'static str,
-    /// Builds the spec for a hand (the configured offset differs).
-    pub spec: fn(HandClass) -> DetectorSpec,
+    /// The spec for a real hand.
+    pub real: DetectorSpec,
+    /// The spec for the paper's conditions (the configured offset and hand model differ).
+    pub paper: DetectorSpec,
+}
+
+impl NamedDetector {
+    /// A detector whose spec `spec` gives for each hand.
+    pub fn new(name: &'static str, spec: impl Fn(HandClass) -> DetectorSpec) -> Self {
+        NamedDetector { name, real: spec(HandClass::Real), paper: spec(HandClass::Paper) }
+    }
+
+    /// The spec for a hand.
+    pub fn spec(&self, hand: HandClass) -> &DetectorSpec {
+        match hand {
+            HandClass::Real => &self.real,
+            HandClass::Paper => &self.paper,
+        }
+    }
 }
 
 /// The result of one run for one detector.
@@ -257,7 +274,7 @@ pub fn evaluate(runs: &[RunSpec], detectors: &[NamedDetector]) -> Result<Vec<Run
                         let samples = profile.measured();
                         let noise = run.sensor.observation_noise();
                         for d in detectors {
-                            let feats = run_detector(&(d.spec)(run.hand), &samples, noise);
+                            let feats = run_detector(d.spec(run.hand), &samples, noise);
                             out.push(RunResult {
                                 detector: d.name,
                                 run: run.clone(),

@@ -182,8 +182,12 @@ impl Config {
         {
             return Err(format!("tracker.gate {g} must be between 0.5 and 1"));
         }
-        if !(t.turn_jerk >= 0.0 && t.turn_jerk <= 100.0) {
-            return Err(format!("tracker.turn_jerk {} must be between 0 and 100", t.turn_jerk));
+        if !(0.0..=tuned::TURN_JERK_MAX).contains(&t.turn_jerk) {
+            return Err(format!(
+                "tracker.turn_jerk {} must be between 0 and {}",
+                t.turn_jerk,
+                tuned::TURN_JERK_MAX
+            ));
         }
         if !["auto", "known-angle", "range-only", "gamma-free"].contains(&t.model.as_str()) {
             return Err(format!(
@@ -255,7 +259,7 @@ impl Config {
             turn_jerk: t.turn_jerk,
             offset_forward_m: t.offset_forward_m,
             noise,
-            pitch_sigma_rad: 0.0005,
+            pitch_sigma_rad: tuned::PITCH_SIGMA_RAD,
         }))
     }
 }

@@ -38,6 +38,14 @@ pub const RANGE_ONLY_FIRST_STEP_RAD: f64 = 0.01;
 /// (`vcane eval`: 0.1 cuts false alarms by a third for 3 points of recall).
 pub const RANGE_ONLY_TURN_JERK: f64 = 0.1;
 
+/// Largest `turn_jerk` a configuration may ask for (beyond it the speed is no longer a state
+/// worth tracking).
+pub const TURN_JERK_MAX: f64 = 100.0;
+
+/// Noise of a known pitch the known-angle model assumes, radians (a gyro-integrated pitch
+/// drifts a little between samples).
+pub const PITCH_SIGMA_RAD: f64 = 0.0005;
+
 /// The same for a steady pivot (a lab rig or a practised, smooth sweep): its turnarounds are
 /// its only changes of speed.
 pub const RANGE_ONLY_TURN_JERK_STEADY: f64 = 1.0;
