@@ -59,7 +59,7 @@ fn bench(c: &mut Criterion) {
                 0.0,
                 0.005,
                 tuned::RANGE_ONLY_RATE_NOISE,
-                tuned::RANGE_ONLY_FIRST_STEP_RAD,
+                tuned::RANGE_ONLY_FIRST_SPEED_RAD_S,
                 tuned::RANGE_ONLY_TURN_JERK,
             )),
             DecisionRule::Confirm,

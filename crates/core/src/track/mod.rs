@@ -55,9 +55,9 @@ pub trait PlaneModel {
     fn correct(&mut self, z_m: f64, r_m2: f64) -> f64;
     /// Accept the last prediction without an observation (a rejected or missing sample).
     fn coast(&mut self);
-    /// The index of the sample the next call of [`PlaneModel::init`] or
-    /// [`PlaneModel::predict`] is about (for models that carry the hand's motion across tracks).
-    fn at_sample(&mut self, _index: u64) {}
+    /// The index and time of the sample the next call of [`PlaneModel::init`] or
+    /// [`PlaneModel::predict`] is about (for models that follow the hand's motion in time).
+    fn at_sample(&mut self, _index: u64, _t_s: f64) {}
 }
 
 /// Any model, chosen at run time.
@@ -103,8 +103,8 @@ impl PlaneModel for AnyModel {
     fn coast(&mut self) {
         dispatch!(self, m => m.coast())
     }
-    fn at_sample(&mut self, index: u64) {
-        dispatch!(self, m => m.at_sample(index))
+    fn at_sample(&mut self, index: u64, t_s: f64) {
+        dispatch!(self, m => m.at_sample(index, t_s))
     }
 }
 
@@ -360,7 +360,7 @@ impl<M: PlaneModel> Tracker<M> {
 
     /// Feed an accepted sample to the model (initialising or correcting).
     fn feed(&mut self, c: Candidate) {
-        self.model.at_sample(c.index);
+        self.model.at_sample(c.index, c.t_s);
         if self.model.ready() {
             if self.model.predict(c.pitch_rad).is_some() {
                 self.model.correct(c.z_m, c.r_m2);
@@ -401,7 +401,7 @@ impl<M: PlaneModel> Tracker<M> {
                     self.restart([]);
                 } else if self.model.ready() {
                     // Advance the time-indexed model across the missing sample.
-                    self.model.at_sample(index);
+                    self.model.at_sample(index, s.t_s);
                     let _ = self.model.predict(s.pitch_rad);
                     self.model.coast();
                 }
@@ -426,7 +426,7 @@ impl<M: PlaneModel> Tracker<M> {
             step.status = Status::Initialising;
             return step;
         }
-        self.model.at_sample(index);
+        self.model.at_sample(index, s.t_s);
         let Some(pred) = self.model.predict(s.pitch_rad) else {
             // The model cannot predict here (the beam leaves the plane): start again.
             self.restart([this]);

@@ -4,8 +4,11 @@
 //!
 //! About the pivot, a plane at distance `rho` gives `D = rho / cos(psi)`, with `psi` the angle
 //! between the beam and the plane's normal (this is the identity behind Eq 8 and 9). The state is
-//! `[rho, psi, omega]`: `psi` advances by `omega` each sample (the unknown angular step `gamma` of
-//! Eq 8), `omega` wanders slowly (speed varies within a sweep). Tremor perturbs each sample's
+//! `[rho, psi, omega, alpha]`: `psi` advances by `omega * dt` between samples (`omega * dt` is the
+//! unknown angular step `gamma` of Eq 8), `omega` wanders slowly (speed varies within a sweep)
+//! and turns with the angular acceleration `alpha`. The hand's motion is modelled in time, from
+//! the samples' timestamps, so the same settings hold at 15 Hz and at 100 Hz (and across uneven
+//! frame times). Tremor perturbs each sample's
 //! angle by a white noise of `tremor_rad`, which adds `(dD/dpsi * tremor)^2` to the observation
 //! variance: large on a floor seen at a shallow angle, small on a wall seen head-on. The paper's
 //! Eq (9) model is the special case of a constant `omega` and no tremor.
@@ -28,17 +31,51 @@
 //! surface (a riser, a tread, a curb) from its first readings instead of leaving it to two noisy
 //! ones. The rest of the bank keeps the generic spread for ramps and obstacles.
 
-use nalgebra::{Matrix4, Vector3, Vector4};
+use nalgebra::{Matrix2, SMatrix, SVector, Vector2, Vector3};
 
 use super::{PlaneModel, Prediction};
+
+/// The state `[rho, psi, omega, alpha, tremor, tremor rate]`.
+type Vs = SVector<f64, 6>;
+/// Its covariance.
+type Ms = SMatrix<f64, 6, 6>;
+
+/// Centre of the physiological tremor band, hertz (8-12 Hz).
+const TREMOR_HZ: f64 = 10.0;
+/// Damping ratio of the tremor resonator: a band of about `2 * 0.1 * 10 = 2` Hz around the
+/// centre, so a tremor at 8 or 12 Hz is followed as a slowly drifting phase (measured on `vcane
+/// eval`: 0.2 loses 8 points of recall at 100 Hz, 0.07 gains 2 for a quarter more false
+/// alarms).
+const TREMOR_DAMPING: f64 = 0.1;
+
+/// The tremor as a resonator driven by white noise, with a stationary RMS angle `sigma_rad`:
+/// the transition over `dt_s` and its process noise (exact for the stationary process:
+/// `Q = P - F P F^T`, `P = diag(sigma^2, (2 pi f sigma)^2)`).
+fn tremor_step(dt_s: f64, sigma_rad: f64) -> (Matrix2<f64>, Matrix2<f64>) {
+    let w0 = 2.0 * core::f64::consts::PI * TREMOR_HZ;
+    let a = TREMOR_DAMPING * w0;
+    let wd = w0 * libm::sqrt(1.0 - TREMOR_DAMPING * TREMOR_DAMPING);
+    let e = libm::exp(-a * dt_s);
+    let (sn, cs) = libm::sincos(wd * dt_s);
+    let f = Matrix2::new(e * (cs + a / wd * sn), e * sn / wd, -e * w0 * w0 / wd * sn, e * (cs - a / wd * sn));
+    let p = tremor_stationary(sigma_rad);
+    let q = p - f * p * f.transpose();
+    (f, 0.5 * (q + q.transpose()))
+}
+
+/// The tremor's stationary covariance.
+fn tremor_stationary(sigma_rad: f64) -> Matrix2<f64> {
+    let w0 = 2.0 * core::f64::consts::PI * TREMOR_HZ;
+    Matrix2::new(sigma_rad * sigma_rad, 0.0, 0.0, (w0 * sigma_rad) * (w0 * sigma_rad))
+}
 
 /// Number of hypotheses in the bank.
 pub const BANK: usize = 7;
 
-/// Relative uncertainty of the step below which a track teaches the long-run speed.
+/// Relative uncertainty of the speed below which a track teaches the long-run speed.
 const SPEED_PINNED: f64 = 0.1;
-/// Weight of each such sample in the long-run speed.
-const SPEED_GAIN: f64 = 0.05;
+/// Time constant of the long-run speed, seconds (a weight of 0.05 a sample at 15 Hz).
+const SPEED_TAU_S: f64 = 1.3;
 /// Relative uncertainty of the long-run speed when a track starts from it (the hand's speed
 /// varies by about 20 % within a sweep).
 const SPEED_SPREAD: f64 = 0.25;
@@ -50,14 +87,14 @@ const LOST: f64 = 0.08;
 /// Share of the bank's weight given to the hypotheses that the new surface is parallel or
 /// perpendicular to the last one, when the hand's angle is known.
 const MANHATTAN_SHARE: f64 = 0.7;
-/// Samples over which the last track's angle is carried to a new one.
-const HAND_MEMORY: f64 = 6.0;
+/// Time over which the last track's angle is carried to a new one, seconds (6 samples at 15 Hz).
+const HAND_MEMORY_S: f64 = 0.4;
 
-/// The beam's angle to the last tracked surface's normal at one sample (from the bank's
-/// leading hypothesis), carried into the next track.
+/// The beam's angle to the last tracked surface's normal at one time (from the bank's leading
+/// hypothesis), carried into the next track.
 #[derive(Clone, Copy, Debug, PartialEq)]
 struct HandAngle {
-    index: u64,
+    t_s: f64,
     psi: f64,
     psi_var: f64,
     omega: f64,
@@ -67,14 +104,24 @@ struct HandAngle {
 /// [`RangeOnly::turn_jerk`]).
 const TURN_RAD: f64 = 0.26;
 
+/// How well the readings that start a track must fix `tan(psi)` (one sigma) before it starts,
+/// unless INIT_MAX_S has passed.
+const INIT_TAN: f64 = 0.5;
+/// Longest time a track waits for its first readings to fix the angle, seconds.
+const INIT_MAX_S: f64 = 0.15;
+
+/// Nearest plane a hypothesis may put to the pivot, metres: nothing the cane sees passes
+/// within a forearm of the wrist.
+const RHO_MIN_M: f64 = 0.25;
+
 /// Weight below which a hypothesis is dropped.
 const PRUNE: f64 = 1e-6;
 
 /// One hypothesis of the bank.
 #[derive(Clone, Copy, Debug, PartialEq)]
 struct Hyp {
-    x: Vector4<f64>,
-    p: Matrix4<f64>,
+    x: Vs,
+    p: Ms,
     w: f64,
     prior: Option<Prior>,
 }
@@ -82,48 +129,118 @@ struct Hyp {
 /// The prior of the last prediction.
 #[derive(Clone, Copy, Debug, PartialEq)]
 struct Prior {
-    x: Vector4<f64>,
-    p: Matrix4<f64>,
-    grad: Vector4<f64>,
+    x: Vs,
+    p: Ms,
+    grad: Vs,
     h: f64,
     s: f64,
 }
 
 const DEAD: Hyp = Hyp {
-    x: Vector4::new(0.0, 0.0, 0.0, 0.0),
-    p: Matrix4::new(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0),
+    x: Vs::from_array_storage(nalgebra::ArrayStorage([[0.0; 6]])),
+    p: Ms::from_array_storage(nalgebra::ArrayStorage([[0.0; 6]; 6])),
     w: 0.0,
     prior: None,
 };
 
-/// A bank of EKFs on `[rho, psi, omega]`.
+/// The hand's tremor (angle and rate) at one time, carried from track to track.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Tremor {
+    t_s: f64,
+    x: Vector2<f64>,
+    p: Matrix2<f64>,
+}
+
+/// A bank of EKFs on `[rho, psi, omega, alpha]`.
 ///
-/// The angular step is a property of the hand, not of the surface: it is carried from one track
+/// The angular speed is a property of the hand, not of the surface: it is carried from one track
 /// to the next (its magnitude and variance), so a new track starts from two samples.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct RangeOnly {
     bank: [Hyp; BANK],
-    first: Option<(f64, f64)>, // (pivot-frame range, variance)
+    fit: InitFit,
     ready: bool,
+    /// Angular speed of the current track, radians per second, and its variance.
     omega: f64,
     omega_var: f64,
-    /// The hand's long-run angular step per sample, learned from tracks that fix it well.
+    /// The hand's long-run angular speed, radians per second, learned from tracks that fix it.
     speed: f64,
     speed_known: bool,
-    /// Index of the sample being processed, and the hand's angle at the last sample tracked.
-    now: u64,
+    /// Time of the sample being processed, of the bank's state, and the typical sample period
+    /// (for a repeated timestamp), seconds.
+    now_s: f64,
+    state_s: f64,
+    period_s: f64,
+    /// The hand's angle and tremor at the last sample tracked.
     hand: Option<HandAngle>,
+    tremor: Option<Tremor>,
     /// Sensor ahead of the pivot along the beam, metres.
     pub offset_forward_m: f64,
     /// RMS angle noise per sample from hand tremor, radians.
     pub tremor_rad: f64,
-    /// Relative change of the angular step per sample (speed variation).
+    /// Relative change of the angular speed over one second, as a random walk (speed variation).
     pub rate_noise: f64,
     /// How freely the hand's angular acceleration changes (see [`RangeOnly::new`]).
     pub turn_jerk: f64,
 }
 
-/// `[rho, psi, omega]` for the second of two pivot-frame ranges one step `omega` apart:
+/// Readings that start a track: a least-squares line of range against time (fixed size).
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct InitFit {
+    t0_s: f64,
+    n: u32,
+    s_t: f64,
+    s_d: f64,
+    s_tt: f64,
+    s_td: f64,
+    s_r: f64,
+    t_n: f64,
+}
+
+/// The fitted line at the first and the newest reading of an [`InitFit`].
+struct Line {
+    t_n: f64,
+    d_0: f64,
+    d_n: f64,
+    var_0: f64,
+    var_n: f64,
+    var_slope: f64,
+}
+
+impl InitFit {
+    const EMPTY: InitFit =
+        InitFit { t0_s: 0.0, n: 0, s_t: 0.0, s_d: 0.0, s_tt: 0.0, s_td: 0.0, s_r: 0.0, t_n: 0.0 };
+
+    fn add(&mut self, t: f64, d: f64, r: f64) {
+        self.n += 1;
+        self.s_t += t;
+        self.s_d += d;
+        self.s_tt += t * t;
+        self.s_td += t * d;
+        self.s_r += r;
+        self.t_n = t;
+    }
+
+    /// The line through the readings (at least two, spread in time).
+    fn line(&self) -> Option<Line> {
+        if self.n < 2 {
+            return None;
+        }
+        let n = self.n as f64;
+        let (tm, dm) = (self.s_t / n, self.s_d / n);
+        let stt = self.s_tt - n * tm * tm;
+        if !(stt > 1e-12) {
+            return None;
+        }
+        let b = (self.s_td - n * tm * dm) / stt;
+        let r = self.s_r / n;
+        let at = |t: f64| (dm + b * (t - tm), r * (1.0 / n + (t - tm) * (t - tm) / stt));
+        let ((d_0, var_0), (d_n, var_n)) = (at(0.0), at(self.t_n));
+        Some(Line { t_n: self.t_n, d_0, d_n, var_0, var_n, var_slope: r / stt })
+    }
+}
+
+/// `[rho, psi, step]` for the second of two pivot-frame ranges one angular step `omega` apart:
 /// `D2 / D1 = cos(psi - omega) / cos(psi) = cos(omega) + tan(psi) sin(omega)`.
 fn solve2(d1: f64, d2: f64, omega: f64) -> Option<Vector3<f64>> {
     let w = omega.abs().max(1e-5);
@@ -133,25 +250,35 @@ fn solve2(d1: f64, d2: f64, omega: f64) -> Option<Vector3<f64>> {
 }
 
 impl RangeOnly {
-    /// A fresh model; `omega0` is the first guess of the angular step per sample, radians
-    /// (taken with a 100 % uncertainty, then learned).
+    /// A fresh model; `omega0_rad_s` is the first guess of the angular speed, radians per second
+    /// (taken with a 100 % uncertainty, then learned); `rate_noise` the relative change of the
+    /// speed over a second.
     ///
-    /// `turn_jerk` lets the angular step change smoothly, as a hand does when it slows into a
+    /// `turn_jerk` lets the angular speed change smoothly, as a hand does when it slows into a
     /// turnaround and speeds up out of it: 1 allows a hand that goes from its full speed to a
     /// standstill over about 15 deg (a lab pivot's smooth turnarounds), 0 keeps the step steady
     /// but for `rate_noise`. A larger value follows turnarounds and absorbs more of the gentle
     /// creases too (measured on `vcane eval`).
-    pub fn new(offset_forward_m: f64, tremor_rad: f64, rate_noise: f64, omega0: f64, turn_jerk: f64) -> Self {
+    pub fn new(
+        offset_forward_m: f64,
+        tremor_rad: f64,
+        rate_noise: f64,
+        omega0_rad_s: f64,
+        turn_jerk: f64,
+    ) -> Self {
         RangeOnly {
             bank: [DEAD; BANK],
-            first: None,
+            fit: InitFit::EMPTY,
             ready: false,
-            omega: omega0,
-            omega_var: omega0 * omega0,
-            speed: omega0,
+            omega: omega0_rad_s,
+            omega_var: omega0_rad_s * omega0_rad_s,
+            speed: omega0_rad_s,
             speed_known: false,
-            now: 0,
+            now_s: 0.0,
+            state_s: 0.0,
+            period_s: 0.0,
             hand: None,
+            tremor: None,
             offset_forward_m,
             tremor_rad,
             rate_noise,
@@ -159,50 +286,79 @@ impl RangeOnly {
         }
     }
 
-    /// The angular step of the current track: estimate and variance, radians per sample.
-    pub fn step_estimate(&self) -> (f64, f64) {
+    /// The angular speed of the current track: estimate and variance, radians per second.
+    pub fn speed_estimate(&self) -> (f64, f64) {
         (self.omega, self.omega_var)
     }
 
-    /// The hand's long-run angular step, radians per sample, once a track has fixed it.
-    pub fn long_run_step(&self) -> Option<f64> {
+    /// The hand's long-run angular speed, radians per second, once a track has fixed it.
+    pub fn long_run_speed(&self) -> Option<f64> {
         self.speed_known.then_some(self.speed)
     }
 
+    /// Time from `from_s` to the sample being processed, seconds: a repeated (or backwards)
+    /// timestamp counts as one typical period.
+    fn elapsed(&self, from_s: f64) -> f64 {
+        let dt = self.now_s - from_s;
+        if dt > 0.0 { dt } else { self.period_s.max(1e-6) }
+    }
+
     /// Predicted range and its gradient for a state.
-    fn observe(&self, x: &Vector4<f64>) -> Option<(f64, Vector4<f64>)> {
-        let (rho, psi) = (x[0], x[1]);
+    fn observe(&self, x: &Vs) -> Option<(f64, Vs)> {
+        let (rho, psi) = (x[0], x[1] + x[4]);
         let (s, c) = libm::sincos(psi);
-        if c < 0.03 || !(rho > 0.0) {
-            return None; // grazing: the plane is nearly edge-on
+        if c < 0.03 || !(rho >= RHO_MIN_M) {
+            // Grazing, or a plane through the hand. At a slow pivot the speed and the angle of
+            // a surface seen near grazing trade against each other (the curvature is about
+            // `2 D (omega tan psi)^2` either way): a bank left free slides to a slow hand and a
+            // plane a few centimetres from the pivot, whose tremor-swollen gate absorbs every
+            // edge (`vcane eval`: 87 % -> 91 % of the real hand's transitions found).
+            return None;
         }
         let ic = 1.0 / c;
         let h = rho * ic - self.offset_forward_m;
         let slope = rho * s * ic * ic;
-        (h > 0.0).then_some((h, Vector4::new(ic, slope, 0.0, 0.0)))
+        (h > 0.0).then_some((h, Vs::from_column_slice(&[ic, slope, 0.0, 0.0, slope, 0.0])))
     }
 
-    /// The hand's step magnitude the jerk noise is relative to, radians per sample.
+    /// The hand's speed the jerk noise is relative to, radians per second.
     fn speed_scale(&self) -> f64 {
         if self.speed_known { self.speed } else { libm::fabs(self.omega) }
     }
 
-    /// A hypothesis from the newest pivot-frame range `d2` (variance `r_m2`), the beam's angle
-    /// to the plane's normal `psi` (variance `var_psi`) and the step `omega`, with weight `w`.
-    fn start(&self, d2: f64, r_m2: f64, psi: f64, var_psi: f64, omega: f64, w: f64) -> Hyp {
-        let (sp, cp) = libm::sincos(psi);
-        // rho = d2 cos(psi): Jacobian from (d2, psi, omega, alpha).
-        let mut j = Matrix4::identity();
-        j[(0, 0)] = cp;
-        j[(0, 1)] = -d2 * sp;
-        let speed = self.speed_scale();
-        let a = self.turn_jerk * speed * speed / TURN_RAD;
-        let sig = Matrix4::from_diagonal(&Vector4::new(r_m2, var_psi, self.omega_var, a * a));
-        Hyp { x: Vector4::new(d2 * cp, psi, omega, 0.0), p: j * sig * j.transpose(), w, prior: None }
+    /// The hand's tremor now: carried from the last track, or the stationary prior.
+    fn tremor_now(&self) -> (Vector2<f64>, Matrix2<f64>) {
+        match self.tremor {
+            Some(t) if self.now_s - t.t_s < 1.0 => {
+                let (f, q) = tremor_step((self.now_s - t.t_s).max(0.0), self.tremor_rad);
+                (f * t.x, f * t.p * f.transpose() + q)
+            }
+            _ => (Vector2::zeros(), tremor_stationary(self.tremor_rad)),
+        }
     }
 
-    fn tremor_var(&self, grad: &Vector4<f64>) -> f64 {
-        grad[1] * grad[1] * self.tremor_rad * self.tremor_rad
+    /// A hypothesis from the newest pivot-frame range `d2` (variance `r_m2`), the beam's actual
+    /// angle to the plane's normal `psi` (variance `var_psi`, tremor included) and the speed
+    /// `omega`, with weight `w`.
+    fn start(&self, d2: f64, r_m2: f64, psi: f64, var_psi: f64, omega: f64, w: f64) -> Hyp {
+        let (sp, cp) = libm::sincos(psi);
+        let (tx, tp) = self.tremor_now();
+        // From (d2, psi, omega, alpha, tremor, tremor rate): rho = d2 cos(psi), and the
+        // hand's own angle is the beam's without the tremor.
+        let mut j = Ms::identity();
+        j[(0, 0)] = cp;
+        j[(0, 1)] = -d2 * sp;
+        j[(1, 4)] = -1.0;
+        let speed = self.speed_scale();
+        let a = self.turn_jerk * speed * speed / TURN_RAD;
+        let mut sig = Ms::zeros();
+        sig[(0, 0)] = r_m2;
+        sig[(1, 1)] = var_psi;
+        sig[(2, 2)] = self.omega_var;
+        sig[(3, 3)] = a * a;
+        sig.fixed_view_mut::<2, 2>(4, 4).copy_from(&tp);
+        let x = Vs::from_column_slice(&[d2 * cp, psi - tx[0], omega, 0.0, tx[0], tx[1]]);
+        Hyp { x, p: j * sig * j.transpose(), w, prior: None }
     }
 }
 
@@ -214,7 +370,7 @@ impl PlaneModel for RangeOnly {
             self.omega = self.speed;
             self.omega_var = (SPEED_SPREAD * self.speed) * (SPEED_SPREAD * self.speed);
         }
-        self.first = None;
+        self.fit = InitFit::EMPTY;
         self.ready = false;
         self.bank = [DEAD; BANK];
     }
@@ -224,20 +380,32 @@ impl PlaneModel for RangeOnly {
     }
 
     fn init(&mut self, _pitch_rad: Option<f64>, z_m: f64, r_m2: f64) {
-        let d2 = z_m + self.offset_forward_m;
-        let Some((d1, r1)) = self.first else {
-            self.first = Some((d2, r_m2));
+        if self.fit.n == 0 {
+            self.fit.t0_s = self.now_s;
+        }
+        self.fit.add(self.now_s - self.fit.t0_s, z_m + self.offset_forward_m, r_m2);
+        let Some(line) = self.fit.line() else { return };
+        // Two readings a few milliseconds apart (a fast sensor, a slow hand) say nothing of the
+        // surface's angle: collect readings until the fitted slope pins `tan(psi)` to about
+        // INIT_TAN, or for at most INIT_MAX_S.
+        let span = line.t_n;
+        let d_omega = line.d_n * libm::fabs(self.omega).max(1e-6);
+        if line.var_slope > (INIT_TAN * d_omega) * (INIT_TAN * d_omega) && span < INIT_MAX_S {
+            return;
+        }
+        let (d1, d2, r1, r_m2) = (line.d_0, line.d_n, line.var_0, line.var_n);
+        let dt = span.max(1e-6);
+        let step = self.omega * dt;
+        let Some(x0) = solve2(d1, d2, step) else {
+            self.fit = InitFit::EMPTY;
             return;
         };
-        let Some(x0) = solve2(d1, d2, self.omega) else {
-            self.first = Some((d2, r_m2));
-            return;
-        };
-        // How well the two readings fix psi (numerical Jacobian), plus tremor.
-        let (s1, s2) = (libm::sqrt(r1).max(1e-7), libm::sqrt(r_m2).max(1e-7));
-        let sw = libm::sqrt(self.omega_var);
+        self.state_s = self.now_s;
+        // How well the fitted slope fixes psi (numerical Jacobian), plus tremor.
+        let sb = libm::sqrt(line.var_slope) * dt;
+        let sw = libm::sqrt(self.omega_var) * dt;
         let mut var_psi = 2.0 * self.tremor_rad * self.tremor_rad;
-        for (a, b, w) in [(d1 + s1, d2, self.omega), (d1, d2 + s2, self.omega), (d1, d2, self.omega + sw)] {
+        for (a, b, w) in [(d1, d2 + sb, step), (d1, d2, step + sw)] {
             if let Some(xk) = solve2(a, b, w) {
                 var_psi += (xk[1] - x0[1]) * (xk[1] - x0[1]);
             }
@@ -250,10 +418,11 @@ impl PlaneModel for RangeOnly {
         let mut n_m = 0;
         let mut m_share = 0.0;
         if let Some(h) = self.hand {
-            let dt = self.now as f64 - h.index as f64;
-            if self.speed_known && libm::fabs(dt) <= HAND_MEMORY {
-                let psi_a = h.psi + dt * h.omega;
-                let var = h.psi_var + dt * dt * self.omega_var + 2.0 * self.tremor_rad * self.tremor_rad;
+            let since = self.now_s - h.t_s;
+            if self.speed_known && libm::fabs(since) <= HAND_MEMORY_S {
+                let psi_a = h.psi + since * h.omega + self.tremor_now().0[0];
+                let var =
+                    h.psi_var + since * since * self.omega_var + 2.0 * self.tremor_rad * self.tremor_rad;
                 for delta in [0.0, core::f64::consts::FRAC_PI_2, -core::f64::consts::FRAC_PI_2] {
                     let psi = psi_a + delta;
                     if libm::fabs(psi) >= limit {
@@ -261,12 +430,13 @@ impl PlaneModel for RangeOnly {
                     }
                     // How well the first reading agrees.
                     let pred1 = |d2: f64, psi: f64, w: f64| d2 * libm::cos(psi) / libm::cos(psi - w);
-                    let p1 = pred1(d2, psi, h.omega);
+                    let w = h.omega * dt;
+                    let p1 = pred1(d2, psi, w);
                     let e = 1e-6;
-                    let dd2 = (pred1(d2 + e, psi, h.omega) - p1) / e;
-                    let dpsi = (pred1(d2, psi + e, h.omega) - p1) / e;
-                    let dw = (pred1(d2, psi, h.omega + e) - p1) / e;
-                    let s = r1 + dd2 * dd2 * r_m2 + dpsi * dpsi * var + dw * dw * self.omega_var;
+                    let dd2 = (pred1(d2 + e, psi, w) - p1) / e;
+                    let dpsi = (pred1(d2, psi + e, w) - p1) / e;
+                    let dw = (pred1(d2, psi, w + e) - p1) / e;
+                    let s = r1 + dd2 * dd2 * r_m2 + dpsi * dpsi * var + dw * dw * self.omega_var * dt * dt;
                     let nu = d1 - p1;
                     let lik = libm::exp(-0.5 * nu * nu / s);
                     self.bank[n_m] = self.start(d2, r_m2, psi, var, h.omega, lik);
@@ -287,7 +457,7 @@ impl PlaneModel for RangeOnly {
             let psi = (x0[1] + off).clamp(-limit, limit);
             let w = libm::exp(-0.5 * (off / sd) * (off / sd));
             g_total += w;
-            self.bank[n_m + k] = self.start(d2, r_m2, psi, spacing * spacing, x0[2], w);
+            self.bank[n_m + k] = self.start(d2, r_m2, psi, spacing * spacing, x0[2] / dt, w);
         }
         for h in &mut self.bank[n_m..] {
             h.w *= (1.0 - m_share) / g_total;
@@ -300,21 +470,23 @@ impl PlaneModel for RangeOnly {
             h.w /= total;
         }
         self.ready = true;
-        self.first = None;
+        self.fit = InitFit::EMPTY;
     }
 
     fn predict(&mut self, _pitch_rad: Option<f64>) -> Option<Prediction> {
-        let f = Matrix4::new(
-            1.0, 0.0, 0.0, 0.0, //
-            0.0, 1.0, 1.0, 0.5, //
-            0.0, 0.0, 1.0, 1.0, //
-            0.0, 0.0, 0.0, 1.0,
-        );
-        // The acceleration is a random walk: slowing from a step `w` to a standstill over `n =
-        // TURN_RAD / w` samples takes a deceleration of `w / n`, which a noise of `w / n^1.5`
-        // per sample reaches within about `n` samples.
+        let dt = self.elapsed(self.state_s);
+        let mut f = Ms::identity();
+        f[(1, 2)] = dt;
+        f[(1, 3)] = 0.5 * dt * dt;
+        f[(2, 3)] = dt;
+        let (ft, qt) = tremor_step(dt, self.tremor_rad);
+        f.fixed_view_mut::<2, 2>(4, 4).copy_from(&ft);
+        // The acceleration is a random walk: slowing from a speed `w` to a standstill over a time
+        // `T = TURN_RAD / w` takes a deceleration of `w / T`, which a random walk of intensity
+        // `w / T^1.5` (per square-root second) reaches within about `T`.
         let w = self.speed_scale();
         let jerk = self.turn_jerk * w * libm::pow(w / TURN_RAD, 1.5);
+        let jerk2 = jerk * jerk * dt;
         let (mut mean, mut second, mut wsum) = (0.0, 0.0, 0.0);
         for k in 0..BANK {
             let hyp = self.bank[k];
@@ -324,11 +496,13 @@ impl PlaneModel for RangeOnly {
             let xp = f * hyp.x;
             let mut pp = f * hyp.p * f.transpose();
             let q = self.rate_noise * xp[2];
-            pp[(2, 2)] += q * q;
-            pp[(3, 3)] += jerk * jerk;
+            pp[(2, 2)] += q * q * dt;
+            pp[(3, 3)] += jerk2;
+            let mut block = pp.fixed_view_mut::<2, 2>(4, 4);
+            block += qt;
             match self.observe(&xp) {
                 Some((h, g)) => {
-                    let s = (g.transpose() * pp * g)[0] + self.tremor_var(&g);
+                    let s = (g.transpose() * pp * g)[0];
                     self.bank[k].prior = Some(Prior { x: xp, p: pp, grad: g, h, s });
                     mean += hyp.w * h;
                     second += hyp.w * (s + h * h);
@@ -365,12 +539,11 @@ impl PlaneModel for RangeOnly {
             expo[k] = -0.5 * nu * nu / var[k];
             // Iterated EKF: re-linearise at the updated state.
             let (mut x, mut g, mut hx) = (xp, grad, h);
-            let mut gain = Vector4::zeros();
+            let mut gain = Vs::zeros();
             let mut ph = pp * g;
             for _ in 0..3 {
-                let r = r_m2 + self.tremor_var(&g);
                 ph = pp * g;
-                gain = ph / (g.dot(&ph) + r);
+                gain = ph / (g.dot(&ph) + r_m2);
                 let next = xp + gain * (z_m - hx - g.dot(&(xp - x)));
                 let step = libm::fabs(next[1] - x[1]) + libm::fabs(next[0] - x[0]) / next[0];
                 match self.observe(&next) {
@@ -420,28 +593,47 @@ impl PlaneModel for RangeOnly {
         }
         let lead = self.bank.iter().fold(DEAD, |a, h| if h.w > a.w { *h } else { a });
         self.hand =
-            Some(HandAngle { index: self.now, psi: lead.x[1], psi_var: lead.p[(1, 1)], omega: lead.x[2] });
+            Some(HandAngle { t_s: self.now_s, psi: lead.x[1], psi_var: lead.p[(1, 1)], omega: lead.x[2] });
+        self.tremor = Some(Tremor {
+            t_s: self.now_s,
+            x: lead.x.fixed_rows::<2>(4).into_owned(),
+            p: lead.p.fixed_view::<2, 2>(4, 4).into_owned(),
+        });
+        let dt = self.elapsed(self.state_s);
+        self.state_s = self.now_s;
         self.omega = omega;
-        self.omega_var = omega_var + (self.rate_noise * omega) * (self.rate_noise * omega);
+        self.omega_var = omega_var + (self.rate_noise * omega) * (self.rate_noise * omega) * dt;
         // Learn the long-run speed only where this track pins the step down.
         if omega_var < (SPEED_PINNED * omega) * (SPEED_PINNED * omega) {
-            self.speed =
-                if self.speed_known { self.speed + SPEED_GAIN * (omega - self.speed) } else { omega };
+            let gain = (dt / SPEED_TAU_S).min(1.0);
+            self.speed = if self.speed_known { self.speed + gain * (omega - self.speed) } else { omega };
             self.speed_known = true;
         }
         est
     }
 
-    fn at_sample(&mut self, index: u64) {
-        self.now = index;
+    fn at_sample(&mut self, _index: u64, t_s: f64) {
+        let dt = t_s - self.now_s;
+        if dt > 0.0 && dt.is_finite() {
+            // The typical period, for a repeated timestamp.
+            self.period_s = if self.period_s > 0.0 { self.period_s + 0.1 * (dt - self.period_s) } else { dt };
+        }
+        if t_s.is_finite() {
+            self.now_s = t_s;
+        }
     }
 
     fn coast(&mut self) {
+        let mut any = false;
         for hyp in &mut self.bank {
             if let Some(pr) = hyp.prior.take() {
                 hyp.x = pr.x;
                 hyp.p = pr.p;
+                any = true;
             }
+        }
+        if any {
+            self.state_s = self.now_s;
         }
     }
 }
@@ -465,10 +657,13 @@ mod tests {
         let mut m = RangeOnly::new(0.0, 0.0, 0.01, guess * w, 0.0);
         let r = 1e-6; // 1 mm
         let d = |i: usize| rho / (psi0 + w * i as f64).cos();
+        // One sample a second: the speeds are radians per sample.
         for i in 0..2 {
+            m.at_sample(i as u64, i as f64);
             m.init(None, d(i), r);
         }
         for i in 2..80 {
+            m.at_sample(i as u64, i as f64);
             let p = m.predict(None).unwrap();
             if i > 40 {
                 assert!((p.range_m - d(i)).abs() < 1e-3 * d(i), "{i}: {} vs {}", p.range_m, d(i));
@@ -487,26 +682,30 @@ mod tests {
         // A floor seen at a steep angle fixes the step well.
         let d = |i: usize| 1.0 / (1.0 + w * i as f64).cos();
         for i in 0..2 {
+            m.at_sample(i as u64, i as f64);
             m.init(None, d(i), r);
         }
         for i in 2..60 {
+            m.at_sample(i as u64, i as f64);
             m.predict(None).unwrap();
             m.correct(d(i), r);
         }
-        let learned = m.long_run_step().expect("the floor fixes the step");
+        let learned = m.long_run_speed().expect("the floor fixes the speed");
         assert!((learned - w).abs() < 0.2 * w, "{learned} vs {w}");
         // A wall seen head-on by a hand that has (nearly) stopped: a flat profile, the step
         // unobservable; the next track must not inherit what this one made of it.
         m.reset();
-        for _ in 0..2 {
+        for i in 60..62 {
+            m.at_sample(i, i as f64);
             m.init(None, 2.0, r);
         }
-        for _ in 2..40 {
+        for i in 62..100 {
+            m.at_sample(i, i as f64);
             m.predict(None).unwrap();
             m.correct(2.0, r);
         }
         m.reset();
-        let (start, var) = m.step_estimate();
+        let (start, var) = m.speed_estimate();
         assert!((start - learned).abs() < 0.05 * learned, "{start} vs {learned}");
         assert!(var.sqrt() > 0.1 * learned, "the start keeps an honest spread: {var}");
     }
@@ -518,8 +717,11 @@ mod tests {
         let start = |known: bool| {
             let mut m = RangeOnly::new(0.0, 0.0, 0.02, w, 0.0);
             m.speed_known = known;
+            m.at_sample(0, 0.0);
             m.init(None, 1.0 / psi0.cos(), r);
+            m.at_sample(1, 1.0);
             m.init(None, 1.0 / (psi0 + 0.3 * w).cos(), r);
+            m.at_sample(2, 2.0);
             m.predict(None)
         };
         // Before any track has taught the hand's speed, a wide first track must be allowed to
@@ -545,10 +747,11 @@ mod tests {
         let (w, r) = (0.02f64, 1e-4);
         let edge = (0..200).find(|&i| floor_then_wall(i, w) > floor_then_wall(i + 1, w)).unwrap() + 1;
         let first_spread = |carry: bool| {
-            let mut m = RangeOnly::new(0.0, 0.0, 0.02, w, 0.0);
+            // At 15 Hz.
+            let mut m = RangeOnly::new(0.0, 0.0, 0.0775, w * 15.0, 0.0);
             for i in 0..edge {
-                m.at_sample(i as u64);
-                if i < 2 {
+                m.at_sample(i as u64, i as f64 / 15.0);
+                if !m.ready() {
                     m.init(None, floor_then_wall(i, w), r);
                 } else {
                     m.predict(None).unwrap();
@@ -560,13 +763,15 @@ mod tests {
             if !carry {
                 m.hand = None;
             }
-            for i in edge..edge + 2 {
-                m.at_sample(i as u64);
+            let mut i = edge;
+            while !m.ready() {
+                m.at_sample(i as u64, i as f64 / 15.0);
                 m.init(None, floor_then_wall(i, w), r);
+                i += 1;
             }
             let mut sd = [0.0; 3];
-            for (k, i) in (edge + 2..edge + 5).enumerate() {
-                m.at_sample(i as u64);
+            for (k, i) in (i..i + 3).enumerate() {
+                m.at_sample(i as u64, i as f64 / 15.0);
                 let p = m.predict(None).unwrap();
                 assert!((p.range_m - floor_then_wall(i, w)).abs() < 3.0 * (p.variance_m2 + r).sqrt());
                 sd[k] = p.variance_m2.sqrt();
@@ -577,6 +782,54 @@ mod tests {
         let (with, without) = (first_spread(true), first_spread(false));
         // The wall is perpendicular to the floor: the carried angle pins it down sooner.
         assert!(with < 0.7 * without, "{with} vs {without}");
+    }
+
+    #[test]
+    fn the_tremor_resonator_is_stationary_and_correlated_only_at_fast_rates() {
+        let sigma = 0.3f64.to_radians();
+        let p = tremor_stationary(sigma);
+        for dt in [0.01, 1.0 / 30.0, 1.0 / 15.0] {
+            let (f, q) = tremor_step(dt, sigma);
+            let back = f * p * f.transpose() + q;
+            assert!((back - p).norm() < 1e-12 * p.norm(), "{dt}");
+            assert!(q[(0, 0)] >= 0.0 && q.determinant() >= -1e-30, "{dt}: {q}");
+        }
+        // 10 ms apart, a 10 Hz tremor is still much the same angle; 67 ms apart it is not.
+        assert!(tremor_step(0.01, sigma).0[(0, 0)] > 0.7);
+        assert!(tremor_step(1.0 / 15.0, sigma).0[(0, 0)].abs() < 0.5);
+    }
+
+    /// Readings of a floor 1 m below the pivot pivoted at 7 deg/s from 50 deg below the
+    /// horizon, sampled at `rate_hz`, with a fixed +-15 mm pattern of errors.
+    fn slow_floor(i: usize, rate_hz: f64) -> (f64, f64) {
+        let t = i as f64 / rate_hz;
+        let pitch = -50f64.to_radians() + 7f64.to_radians() * t;
+        let err = [0.015, -0.01, 0.0, 0.012, -0.015, 0.004, -0.006][i % 7];
+        (t, 1.0 / libm::sin(-pitch) + err)
+    }
+
+    #[test]
+    fn at_a_fast_rate_a_track_waits_for_readings_that_fix_the_angle_then_learns_the_speed() {
+        let r = 0.018f64 * 0.018;
+        let mut m = RangeOnly::new(0.0, 0.0, 0.07, 0.3, 0.0);
+        let mut started = None;
+        for i in 0..400 {
+            let (t, d) = slow_floor(i, 100.0);
+            m.at_sample(i as u64, t);
+            if !m.ready() {
+                m.init(None, d, r);
+                started = Some(i);
+            } else {
+                m.predict(None).expect("the floor stays in view");
+                m.correct(d, r);
+            }
+        }
+        // Two readings 10 ms apart (0.07 deg) cannot tell the floor's angle through 18 mm of
+        // noise: the track starts from more of them, within INIT_MAX_S.
+        let started = started.unwrap();
+        assert!((2..=16).contains(&started), "{started}");
+        let learned = m.long_run_speed().expect("the floor fixes the speed").to_degrees();
+        assert!((learned - 7.0).abs() < 0.3 * 7.0, "{learned} deg/s");
     }
 
     #[test]

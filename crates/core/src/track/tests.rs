@@ -136,7 +136,7 @@ fn range_only_follows_a_smooth_turnaround_only_when_the_speed_may_change() {
     let features = |turn_jerk: f64| {
         let mut c = cfg(DecisionRule::Confirm);
         c.cusum = Cusum::DEFAULT;
-        let mut t = Tracker::new(RangeOnly::new(0.0, 0.0, 0.02, 0.01, turn_jerk), c);
+        let mut t = Tracker::new(RangeOnly::new(0.0, 0.0, 0.0775, 0.15, turn_jerk), c);
         samples.iter().filter_map(|s| t.push(s).feature).count()
     };
     // A steady-speed model takes the slowing hand for a change of surface...

@@ -25,13 +25,15 @@ pub const CONFIRM_GATE: f64 = 0.999;
 /// spans more than 10 cm, and a floor seen that far is at a grazing angle).
 pub const RANGE_ONLY_MAX_M: f64 = 3.0;
 
-/// Relative change of the angular step per sample the range-only model allows (the hand's
-/// speed varies by about 20 % over a sweep).
-pub const RANGE_ONLY_RATE_NOISE: f64 = 0.02;
+/// Relative change of the angular speed over a second (as a random walk) the range-only model
+/// allows (the hand's speed varies by about 20 % over a sweep; `vcane eval`: 0.15 loses 3
+/// points of recall, 0.04 doubles the false alarms at 100 Hz).
+pub const RANGE_ONLY_RATE_NOISE: f64 = 0.07;
 
-/// First guess of the angular step per sample, radians, before a track has learned it
-/// (0.57 deg: 8.6 deg/s at 15 Hz), taken with a 100 % uncertainty.
-pub const RANGE_ONLY_FIRST_STEP_RAD: f64 = 0.01;
+/// First guess of the angular speed, radians per second, before a track has learned it, taken
+/// with a 100 % uncertainty: 17 deg/s, the geometric middle of the 5-60 deg/s a cane is swung
+/// at (`vcane eval`: 8.6 deg/s loses 4 points of recall).
+pub const RANGE_ONLY_FIRST_SPEED_RAD_S: f64 = 0.3;
 
 /// How hard the range-only model lets the hand's angular acceleration change for a real hand
 /// ([`RangeOnly::new`]'s `turn_jerk`): more follows turnarounds but absorbs short creases
@@ -95,7 +97,7 @@ pub fn tracker(s: &Settings) -> Tracker<AnyModel> {
             s.offset_forward_m,
             s.process_noise,
             RANGE_ONLY_RATE_NOISE,
-            RANGE_ONLY_FIRST_STEP_RAD,
+            RANGE_ONLY_FIRST_SPEED_RAD_S,
             s.turn_jerk,
         )),
     };
