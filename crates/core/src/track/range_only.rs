@@ -1,35 +1,37 @@
-//! A range-only model that tolerates a real hand: the angle and the angular rate are hidden
-//! states, hand tremor is an angle noise seen through the local slope of the profile, and a
-//! small bank of filters covers the angle while it is still ambiguous.
+//! A range-only model that tolerates a real hand: the angle, the angular speed and the tremor
+//! are hidden states, and a small bank of filters covers the angle while it is still ambiguous.
 //!
-//! About the pivot, a plane at distance `rho` gives `D = rho / cos(psi)`, with `psi` the angle
-//! between the beam and the plane's normal (this is the identity behind Eq 8 and 9). The state is
-//! `[rho, psi, omega, alpha]`: `psi` advances by `omega * dt` between samples (`omega * dt` is the
-//! unknown angular step `gamma` of Eq 8), `omega` wanders slowly (speed varies within a sweep)
-//! and turns with the angular acceleration `alpha`. The hand's motion is modelled in time, from
-//! the samples' timestamps, so the same settings hold at 15 Hz and at 100 Hz (and across uneven
-//! frame times). Tremor perturbs each sample's
-//! angle by a white noise of `tremor_rad`, which adds `(dD/dpsi * tremor)^2` to the observation
-//! variance: large on a floor seen at a shallow angle, small on a wall seen head-on. The paper's
-//! Eq (9) model is the special case of a constant `omega` and no tremor.
+//! About the pivot, a plane at distance `rho` gives `D = rho / cos(psi + tremor)`, with `psi` the
+//! hand's angle between the beam and the plane's normal (this is the identity behind Eq 8 and 9).
+//! The state is `[rho, psi, omega, alpha, tremor, tremor rate]`: `psi` advances by `omega * dt`
+//! between samples (`omega * dt` is the unknown angular step `gamma` of Eq 8), `omega` wanders
+//! slowly (speed varies within a sweep) and turns with the angular acceleration `alpha`. The
+//! hand's motion is modelled in time, from the samples' timestamps, so the same settings hold at
+//! 15 Hz and at 100 Hz (and across uneven frame times). The 8-12 Hz physiological tremor is a
+//! resonator driven by noise, with a stationary RMS of `tremor_rad`: at 15 Hz it is nearly a white
+//! angle noise, seen through the local slope `dD/dpsi` (large on a floor seen at a shallow angle,
+//! small on a wall seen head-on); at 100 Hz one wobble spans ten samples and the filter follows
+//! it. The paper's Eq (9) model is the special case of a constant `omega` and no tremor.
 //!
-//! Two readings and the step fix `rho` and `psi` only roughly when the range hardly changes (a
-//! wall seen head-on at a slow pivot): `psi`'s sign may not even be known. So a new track starts
-//! a bank of [`BANK`] EKFs (iterated, for the strong curvature in `psi`) spread over the
-//! plausible angles, weighted by how well each predicts; the prediction handed to the gate is the
-//! bank's mixture (mean and variance), so an ambiguous young track does not raise false alarms.
+//! A few readings fix `rho` and `psi` only roughly when the range hardly changes (a wall seen
+//! head-on at a slow pivot; two readings of a fast sensor a few milliseconds apart): `psi`'s sign
+//! may not even be known. So a new track fits a line through its first readings until the slope
+//! pins the angle (or a short time has passed), then starts a bank of [`BANK`] EKFs (iterated,
+//! for the strong curvature in `psi`) spread over the plausible angles, weighted by how well each
+//! predicts; the prediction handed to the gate is the bank's mixture (mean and variance), so an
+//! ambiguous young track does not raise false alarms.
 //!
-//! The angular step is the hand's, not the surface's: tracks that fix it well teach a long-run
-//! step, and a new track starts from that one when the last track ended where the step was
+//! The angular speed is the hand's, not the surface's: tracks that fix it well teach a long-run
+//! speed, and a new track starts from that one when the last track ended where the speed was
 //! poorly observed (a wall seen head-on, a turnaround, where it collapses towards zero). Once the
 //! hand is known, a bank whose hypotheses drift apart by more than `LOST` (8 %) of the range stops
 //! predicting, so the tracker starts again instead of accepting anything inside a huge gate.
 //!
-//! The hand's angle is carried too: built surroundings are mostly horizontal and vertical, so a
-//! new track also tries the surfaces parallel and perpendicular to the last one (psi unchanged
-//! or moved by 90 deg from the angle the last track ended at), which pins the angle of a short
-//! surface (a riser, a tread, a curb) from its first readings instead of leaving it to two noisy
-//! ones. The rest of the bank keeps the generic spread for ramps and obstacles.
+//! The hand's angle and tremor are carried too: built surroundings are mostly horizontal and
+//! vertical, so a new track also tries the surfaces parallel and perpendicular to the last one
+//! (psi unchanged or moved by 90 deg from the angle the last track ended at), which pins the
+//! angle of a short surface (a riser, a tread, a curb) from its first readings instead of leaving
+//! it to a few noisy ones. The rest of the bank keeps the generic spread for ramps and obstacles.
 
 use nalgebra::{Matrix2, SMatrix, SVector, Vector2, Vector3};
 
@@ -176,7 +178,7 @@ pub struct RangeOnly {
     tremor: Option<Tremor>,
     /// Sensor ahead of the pivot along the beam, metres.
     pub offset_forward_m: f64,
-    /// RMS angle noise per sample from hand tremor, radians.
+    /// RMS angle of the hand's 8-12 Hz tremor, radians.
     pub tremor_rad: f64,
     /// Relative change of the angular speed over one second, as a random walk (speed variation).
     pub rate_noise: f64,

@@ -73,7 +73,7 @@ pub struct Settings {
     /// Probability that a sample on the tracked plane passes the gate.
     pub gate_probability: f64,
     /// Per model: the relative step noise of the gamma-free model, the plane's random walk for
-    /// the known-angle model (metres and radians per sample), the RMS tremor angle per sample for
+    /// the known-angle model (metres and radians per sample), the RMS tremor angle (8-12 Hz) for
     /// the range-only model (radians).
     pub process_noise: f64,
     /// Range-only: how freely the hand's speed changes ([`RANGE_ONLY_TURN_JERK`]).
