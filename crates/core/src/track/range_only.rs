@@ -92,14 +92,20 @@ const MANHATTAN_SHARE: f64 = 0.7;
 /// Time over which the last track's angle is carried to a new one, seconds (6 samples at 15 Hz).
 const HAND_MEMORY_S: f64 = 0.4;
 
-/// The beam's angle to the last tracked surface's normal at one time (from the bank's leading
-/// hypothesis), carried into the next track.
+/// Time over which the last track's tremor is carried to a new one, seconds.
+const TREMOR_MEMORY_S: f64 = 1.0;
+
+/// The hand at the last tracked sample (from the bank's leading hypothesis), carried into the
+/// next track: the beam's angle to the surface's normal, the speed, and the tremor (angle and
+/// rate).
 #[derive(Clone, Copy, Debug, PartialEq)]
 struct HandAngle {
     t_s: f64,
     psi: f64,
     psi_var: f64,
     omega: f64,
+    tremor_x: Vector2<f64>,
+    tremor_p: Matrix2<f64>,
 }
 
 /// Angle over which a hand slows into a turnaround, radians (the scale of
@@ -145,18 +151,10 @@ const DEAD: Hyp = Hyp {
     prior: None,
 };
 
-/// The hand's tremor (angle and rate) at one time, carried from track to track.
-#[derive(Clone, Copy, Debug, PartialEq)]
-struct Tremor {
-    t_s: f64,
-    x: Vector2<f64>,
-    p: Matrix2<f64>,
-}
-
-/// A bank of EKFs on `[rho, psi, omega, alpha]`.
+/// A bank of EKFs on `[rho, psi, omega, alpha, tremor, tremor rate]`.
 ///
-/// The angular speed is a property of the hand, not of the surface: it is carried from one track
-/// to the next (its magnitude and variance), so a new track starts from two samples.
+/// The angular speed and the tremor are properties of the hand, not of the surface: they are
+/// carried from one track to the next, so a new track starts from a few samples.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct RangeOnly {
     bank: [Hyp; BANK],
@@ -173,9 +171,8 @@ pub struct RangeOnly {
     now_s: f64,
     state_s: f64,
     period_s: f64,
-    /// The hand's angle and tremor at the last sample tracked.
+    /// The hand at the last sample tracked.
     hand: Option<HandAngle>,
-    tremor: Option<Tremor>,
     /// Sensor ahead of the pivot along the beam, metres.
     pub offset_forward_m: f64,
     /// RMS angle of the hand's 8-12 Hz tremor, radians.
@@ -280,7 +277,6 @@ impl RangeOnly {
             state_s: 0.0,
             period_s: 0.0,
             hand: None,
-            tremor: None,
             offset_forward_m,
             tremor_rad,
             rate_noise,
@@ -330,21 +326,31 @@ impl RangeOnly {
 
     /// The hand's tremor now: carried from the last track, or the stationary prior.
     fn tremor_now(&self) -> (Vector2<f64>, Matrix2<f64>) {
-        match self.tremor {
-            Some(t) if self.now_s - t.t_s < 1.0 => {
-                let (f, q) = tremor_step((self.now_s - t.t_s).max(0.0), self.tremor_rad);
-                (f * t.x, f * t.p * f.transpose() + q)
+        match self.hand {
+            Some(h) if self.now_s - h.t_s < TREMOR_MEMORY_S => {
+                let (f, q) = tremor_step((self.now_s - h.t_s).max(0.0), self.tremor_rad);
+                (f * h.tremor_x, f * h.tremor_p * f.transpose() + q)
             }
             _ => (Vector2::zeros(), tremor_stationary(self.tremor_rad)),
         }
     }
 
     /// A hypothesis from the newest pivot-frame range `d2` (variance `r_m2`), the beam's actual
-    /// angle to the plane's normal `psi` (variance `var_psi`, tremor included) and the speed
-    /// `omega`, with weight `w`.
-    fn start(&self, d2: f64, r_m2: f64, psi: f64, var_psi: f64, omega: f64, w: f64) -> Hyp {
+    /// angle to the plane's normal `psi` (variance `var_psi`, tremor included), the speed
+    /// `omega` and the tremor now (`tremor`, from [`RangeOnly::tremor_now`]), with weight `w`.
+    #[allow(clippy::too_many_arguments)]
+    fn start(
+        &self,
+        d2: f64,
+        r_m2: f64,
+        psi: f64,
+        var_psi: f64,
+        omega: f64,
+        tremor: (Vector2<f64>, Matrix2<f64>),
+        w: f64,
+    ) -> Hyp {
         let (sp, cp) = libm::sincos(psi);
-        let (tx, tp) = self.tremor_now();
+        let (tx, tp) = tremor;
         // From (d2, psi, omega, alpha, tremor, tremor rate): rho = d2 cos(psi), and the
         // hand's own angle is the beam's without the tremor.
         let mut j = Ms::identity();
@@ -414,6 +420,7 @@ impl PlaneModel for RangeOnly {
         }
         let sd = libm::sqrt(var_psi).min(1.2);
         let limit = 80f64.to_radians();
+        let tremor = self.tremor_now();
         // Built surroundings are mostly horizontal and vertical: with the hand's angle carried
         // from the last track, the new surface is likely parallel or perpendicular to the old
         // one, which fixes psi from the readings at once.
@@ -422,7 +429,7 @@ impl PlaneModel for RangeOnly {
         if let Some(h) = self.hand {
             let since = self.now_s - h.t_s;
             if self.speed_known && libm::fabs(since) <= HAND_MEMORY_S {
-                let psi_a = h.psi + since * h.omega + self.tremor_now().0[0];
+                let psi_a = h.psi + since * h.omega + tremor.0[0];
                 let var =
                     h.psi_var + since * since * self.omega_var + 2.0 * self.tremor_rad * self.tremor_rad;
                 for delta in [0.0, core::f64::consts::FRAC_PI_2, -core::f64::consts::FRAC_PI_2] {
@@ -441,7 +448,7 @@ impl PlaneModel for RangeOnly {
                     let s = r1 + dd2 * dd2 * r_m2 + dpsi * dpsi * var + dw * dw * self.omega_var * dt * dt;
                     let nu = d1 - p1;
                     let lik = libm::exp(-0.5 * nu * nu / s);
-                    self.bank[n_m] = self.start(d2, r_m2, psi, var, h.omega, lik);
+                    self.bank[n_m] = self.start(d2, r_m2, psi, var, h.omega, tremor, lik);
                     n_m += 1;
                 }
                 if n_m > 0 {
@@ -459,7 +466,7 @@ impl PlaneModel for RangeOnly {
             let psi = (x0[1] + off).clamp(-limit, limit);
             let w = libm::exp(-0.5 * (off / sd) * (off / sd));
             g_total += w;
-            self.bank[n_m + k] = self.start(d2, r_m2, psi, spacing * spacing, x0[2] / dt, w);
+            self.bank[n_m + k] = self.start(d2, r_m2, psi, spacing * spacing, x0[2] / dt, tremor, w);
         }
         for h in &mut self.bank[n_m..] {
             h.w *= (1.0 - m_share) / g_total;
@@ -594,12 +601,13 @@ impl PlaneModel for RangeOnly {
             omega_var += w * hyp.p[(2, 2)];
         }
         let lead = self.bank.iter().fold(DEAD, |a, h| if h.w > a.w { *h } else { a });
-        self.hand =
-            Some(HandAngle { t_s: self.now_s, psi: lead.x[1], psi_var: lead.p[(1, 1)], omega: lead.x[2] });
-        self.tremor = Some(Tremor {
+        self.hand = Some(HandAngle {
             t_s: self.now_s,
-            x: lead.x.fixed_rows::<2>(4).into_owned(),
-            p: lead.p.fixed_view::<2, 2>(4, 4).into_owned(),
+            psi: lead.x[1],
+            psi_var: lead.p[(1, 1)],
+            omega: lead.x[2],
+            tremor_x: lead.x.fixed_rows::<2>(4).into_owned(),
+            tremor_p: lead.p.fixed_view::<2, 2>(4, 4).into_owned(),
         });
         let dt = self.elapsed(self.state_s);
         self.state_s = self.now_s;
