@@ -165,8 +165,13 @@ pub fn run(a: DemoArgs) -> Result<()> {
         .records
         .iter()
         .filter_map(|r| match r {
-            vcane_io::session::Record::Sample { t_s, range_m, pitch_rad } => {
-                Some(vcane_core::RangeSample { t_s: *t_s, range_m: *range_m, pitch_rad: *pitch_rad })
+            vcane_io::session::Record::Sample { t_s, range_m, pitch_rad, accel_m_s2 } => {
+                Some(vcane_core::RangeSample {
+                    t_s: *t_s,
+                    range_m: *range_m,
+                    pitch_rad: *pitch_rad,
+                    accel_m_s2: *accel_m_s2,
+                })
             }
             _ => None,
         })

@@ -189,8 +189,13 @@ pub fn replay(a: ReplayArgs) -> Result<()> {
             .records
             .iter()
             .filter_map(|r| {
-                if let Record::Sample { t_s, range_m, pitch_rad } = r {
-                    Some(vcane_core::RangeSample { t_s: *t_s, range_m: *range_m, pitch_rad: *pitch_rad })
+                if let Record::Sample { t_s, range_m, pitch_rad, accel_m_s2 } = r {
+                    Some(vcane_core::RangeSample {
+                        t_s: *t_s,
+                        range_m: *range_m,
+                        pitch_rad: *pitch_rad,
+                        accel_m_s2: *accel_m_s2,
+                    })
                 } else {
                     None
                 }

@@ -14,22 +14,32 @@ pub struct RangeSample {
     /// Pointing angle (pitch) of the beam in radians, positive up, when a gyro, an encoder or a
     /// scanner's bearing gives it.
     pub pitch_rad: Option<f64>,
+    /// Linear acceleration of the sensor's optical centre, gravity removed, in the world frame:
+    /// `[forward, up]` in m/s^2, forward being the horizontal direction the device points in
+    /// (what a fusion IMU reports), when an IMU gives it.
+    pub accel_m_s2: Option<[f64; 2]>,
 }
 
 impl RangeSample {
     /// A sample with a return and no pointing angle.
     pub const fn new(t_s: f64, range_m: f64) -> Self {
-        Self { t_s, range_m: Some(range_m), pitch_rad: None }
+        Self { t_s, range_m: Some(range_m), pitch_rad: None, accel_m_s2: None }
     }
 
     /// A sample without a return.
     pub const fn no_return(t_s: f64) -> Self {
-        Self { t_s, range_m: None, pitch_rad: None }
+        Self { t_s, range_m: None, pitch_rad: None, accel_m_s2: None }
     }
 
     /// The same sample with its pointing angle set.
     pub const fn with_pitch(mut self, pitch_rad: f64) -> Self {
         self.pitch_rad = Some(pitch_rad);
+        self
+    }
+
+    /// The same sample with the optical centre's acceleration `[forward, up]` set, m/s^2.
+    pub const fn with_accel(mut self, accel_m_s2: [f64; 2]) -> Self {
+        self.accel_m_s2 = Some(accel_m_s2);
         self
     }
 }

@@ -139,7 +139,7 @@ pub fn read_profile_from(
             {
                 return Err(err(Some(line), format!("t_s goes backwards ({t_s} after {prev})")));
             }
-            Ok(ProfileRow { line, sample: RangeSample { t_s, range_m, pitch_rad } })
+            Ok(ProfileRow { line, sample: RangeSample { t_s, range_m, pitch_rad, accel_m_s2: None } })
         })();
         match parsed {
             Ok(row) => {

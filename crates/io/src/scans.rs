@@ -58,7 +58,7 @@ pub fn read_carmen(path: &Path, max_range_m: f64) -> Result<Vec<Scan>, String> {
                 t.parse().map_err(|_| err(path, Some(i + 1), format!("range {t:?} is not a number")))?;
             let bearing = -std::f64::consts::FRAC_PI_2 + k as f64 * step;
             let range_m = (r.is_finite() && r > 0.0 && r < max_range_m).then_some(r);
-            scan.push(RangeSample { t_s: k as f64 * 1e-3, range_m, pitch_rad: Some(bearing) });
+            scan.push(RangeSample { range_m, ..RangeSample::no_return(k as f64 * 1e-3) }.with_pitch(bearing));
         }
         out.push(scan);
     }
@@ -82,10 +82,9 @@ pub fn read_json_scan(path: &Path, min_range_m: f64) -> Result<Scan, String> {
         .iter()
         .zip(&d.bearings)
         .enumerate()
-        .map(|(k, (&r, &b))| RangeSample {
-            t_s: k as f64 * 1e-3,
-            range_m: (r.is_finite() && r >= min_range_m).then_some(r),
-            pitch_rad: Some(b),
+        .map(|(k, (&r, &b))| {
+            let range_m = (r.is_finite() && r >= min_range_m).then_some(r);
+            RangeSample { range_m, ..RangeSample::no_return(k as f64 * 1e-3) }.with_pitch(b)
         })
         .collect())
 }

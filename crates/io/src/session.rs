@@ -52,6 +52,9 @@ pub enum Record {
         /// Pitch, radians, when known.
         #[serde(default, skip_serializing_if = "Option::is_none")]
         pitch_rad: Option<f64>,
+        /// The optical centre's acceleration `[forward, up]`, m/s^2, when an IMU gives it.
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        accel_m_s2: Option<[f64; 2]>,
     },
     /// The sensor stopped delivering.
     Fault {
@@ -166,8 +169,14 @@ mod tests {
         let h =
             Header { vcane_session: 1, source: "sim:wall".into(), config: serde_json::json!({"gate": 0.99}) };
         let mut w = SessionWriter::create(&p, &h).unwrap();
-        w.write(&Record::Sample { t_s: 0.0, range_m: Some(1.0), pitch_rad: None }).unwrap();
-        w.write(&Record::Sample { t_s: 0.1, range_m: None, pitch_rad: Some(-0.5) }).unwrap();
+        w.write(&Record::Sample { t_s: 0.0, range_m: Some(1.0), pitch_rad: None, accel_m_s2: None }).unwrap();
+        w.write(&Record::Sample {
+            t_s: 0.1,
+            range_m: None,
+            pitch_rad: Some(-0.5),
+            accel_m_s2: Some([0.5, -1.0]),
+        })
+        .unwrap();
         w.write(&Record::Cue { t_s: 0.1, event: "no_return".into() }).unwrap();
         drop(w);
         let s = read_session(&p).unwrap();

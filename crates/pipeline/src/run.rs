@@ -172,11 +172,12 @@ pub fn process_offline(config: &Config, has_pitch: bool, inputs: &[Record]) -> R
     let (mut feats, mut cues) = (Vec::new(), Vec::new());
     for r in inputs {
         match r {
-            Record::Sample { t_s, range_m, pitch_rad } => {
+            Record::Sample { t_s, range_m, pitch_rad, accel_m_s2 } => {
                 let s = RangeSample {
                     t_s: *t_s,
                     range_m: *range_m,
                     pitch_rad: if has_pitch { *pitch_rad } else { None },
+                    accel_m_s2: if has_pitch { *accel_m_s2 } else { None },
                 };
                 if let Some(f) = tracker.push(&s).feature {
                     feats.push(f);
@@ -328,10 +329,16 @@ pub fn run(
                     break;
                 }
                 record(
-                    Record::Sample { t_s: s.t_s, range_m: s.range_m, pitch_rad: s.pitch_rad },
+                    Record::Sample {
+                        t_s: s.t_s,
+                        range_m: s.range_m,
+                        pitch_rad: s.pitch_rad,
+                        accel_m_s2: s.accel_m_s2,
+                    },
                     &mut report,
                 );
-                let sample = RangeSample { pitch_rad: if has_pitch { s.pitch_rad } else { None }, ..s };
+                let sample =
+                    if has_pitch { s } else { RangeSample { pitch_rad: None, accel_m_s2: None, ..s } };
                 let step = tracker.push(&sample);
                 send(s.t_s, Msg::Range(s.range_m));
                 if let Some(f) = step.feature {

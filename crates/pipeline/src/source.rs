@@ -161,7 +161,7 @@ impl Source for FramesSource {
             Ok(f) => match GrayView::packed(&f.data, w, h) {
                 Ok(view) => {
                     let r = self.ranger.process(&view);
-                    Step::Sample(RangeSample { t_s, range_m: r.range_m, pitch_rad: None })
+                    Step::Sample(RangeSample { range_m: r.range_m, ..RangeSample::no_return(t_s) })
                 }
                 Err(e) => Step::Error(format!("{name}: {e}")),
             },
@@ -255,7 +255,7 @@ impl Source for SerialLidar {
                 let t_s = self.start.elapsed().as_secs_f64();
                 let pending = &mut self.pending;
                 self.parser.feed(&buf[..n], |r| {
-                    pending.push_back(RangeSample { t_s, range_m: r.range_m, pitch_rad: None })
+                    pending.push_back(RangeSample { range_m: r.range_m, ..RangeSample::no_return(t_s) })
                 });
                 self.pending.pop_front().map_or(Step::Idle, Step::Sample)
             }
@@ -415,8 +415,13 @@ pub fn open(spec: &str, opts: &SourceOptions) -> Result<Box<dyn Source>, String>
                 .records
                 .iter()
                 .filter_map(|r| match r {
-                    vcane_io::session::Record::Sample { t_s, range_m, pitch_rad } => {
-                        Some(RangeSample { t_s: *t_s, range_m: *range_m, pitch_rad: *pitch_rad })
+                    vcane_io::session::Record::Sample { t_s, range_m, pitch_rad, accel_m_s2 } => {
+                        Some(RangeSample {
+                            t_s: *t_s,
+                            range_m: *range_m,
+                            pitch_rad: *pitch_rad,
+                            accel_m_s2: *accel_m_s2,
+                        })
                     }
                     _ => None,
                 })
@@ -492,7 +497,7 @@ impl Source for SimCamera {
             g.1.push((t2 - t1).as_secs_f64());
         }
         (self.on_frame)();
-        Step::Sample(RangeSample { t_s: s.t_s, range_m: r.range_m, pitch_rad: s.measured.pitch_rad })
+        Step::Sample(RangeSample { range_m: r.range_m, ..s.measured })
     }
     fn has_pitch(&self) -> bool {
         true

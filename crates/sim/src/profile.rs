@@ -306,7 +306,7 @@ pub fn simulate(
             true_range_m: ret,
             segment: hit.map(|h| h.segment),
             incidence_rad: hit.map(|h| h.incidence_rad),
-            measured: RangeSample { t_s, range_m, pitch_rad: Some(pitch) },
+            measured: RangeSample { t_s, range_m, pitch_rad: Some(pitch), accel_m_s2: None },
         });
     }
     Ok(Profile { samples, transitions })
