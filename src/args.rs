@@ -186,6 +186,7 @@ impl SimArgs {
             speed_variation_period_s: 1.5,
             tremor_rms_rad: self.tremor_deg.to_radians(),
             tremor_band_hz: (8.0, 12.0),
+            gait: vcane_sim::Gait::None,
             seed: self.seed,
         };
         let motion = Motion::new(cfg).map_err(anyhow::Error::msg).context("bad motion")?;
@@ -198,7 +199,9 @@ impl SimArgs {
             pitch: PitchNoise {
                 bias_rad_s: self.gyro_bias_deg_s.to_radians(),
                 sigma_rad: self.gyro_noise_deg.to_radians(),
+                ..Default::default()
             },
+            accel: None,
             seed: self.seed,
         };
         Ok(SimSetup { scene, motion, sampling, noise })

@@ -81,12 +81,17 @@ pub fn run(a: DemoArgs) -> Result<()> {
         speed_variation_period_s: 1.5,
         tremor_rms_rad: 0.2f64.to_radians(),
         tremor_band_hz: (8.0, 12.0),
+        gait: vcane_sim::Gait::None,
         seed: a.seed,
     })
     .map_err(anyhow::Error::msg)?;
     let sampling = SamplingConfig { rate_hz: 15.0, ..SamplingConfig::default() };
     let noise = NoiseConfig {
-        pitch: PitchNoise { bias_rad_s: 0.1f64.to_radians(), sigma_rad: 0.02f64.to_radians() },
+        pitch: PitchNoise {
+            bias_rad_s: 0.1f64.to_radians(),
+            sigma_rad: 0.02f64.to_radians(),
+            ..Default::default()
+        },
         seed: a.seed,
         ..NoiseConfig::EXACT
     };

@@ -13,7 +13,8 @@ use crate::args::SensorArgs;
 
 #[derive(Clone, Copy, Debug, ValueEnum)]
 pub enum ModelArg {
-    /// `known-angle` when the input has a `pitch_rad` column, else `range-only`.
+    /// `pitch-accel` when the input has `pitch_rad` and the acceleration columns,
+    /// `pitch-gait` with `pitch_rad` alone, else `range-only`.
     Auto,
     /// The paper's filter (Eq 9-11).
     GammaFree,
@@ -21,6 +22,12 @@ pub enum ModelArg {
     KnownAngle,
     /// Range only, with the angle, the rate and hand tremor as hidden states.
     RangeOnly,
+    /// Pitch and the optical centre's acceleration (`acc_fwd_m_s2`, `acc_up_m_s2`): surfaces
+    /// tracked while the device moves with a walking hand.
+    PitchAccel,
+    /// Pitch only, the wrist's motion following the gait's dynamics; the sensor's offset from
+    /// the wrist is learned online (`--offset-forward-m` is its first guess).
+    PitchGait,
 }
 
 #[derive(Clone, Copy, Debug, ValueEnum)]
@@ -104,14 +111,20 @@ pub fn run(a: DetectArgs) -> Result<()> {
         eprintln!("skipped: {e}");
     }
     let model = match a.model {
-        ModelArg::Auto if read.has_pitch => ModelKind::KnownAngle,
+        ModelArg::Auto if read.has_pitch && read.has_accel => ModelKind::PitchAccel,
+        ModelArg::Auto if read.has_pitch => ModelKind::PitchGait,
         ModelArg::Auto => ModelKind::RangeOnly,
         ModelArg::GammaFree => ModelKind::GammaFree,
         ModelArg::KnownAngle => ModelKind::KnownAngle,
         ModelArg::RangeOnly => ModelKind::RangeOnly,
+        ModelArg::PitchAccel => ModelKind::PitchAccel,
+        ModelArg::PitchGait => ModelKind::PitchGait,
     };
-    if model == ModelKind::KnownAngle && !read.has_pitch {
-        bail!("{}: --model known-angle needs a pitch_rad column", a.input.display());
+    if model.needs_pitch() && !read.has_pitch {
+        bail!("{}: --model {:?} needs a pitch_rad column", a.input.display(), a.model);
+    }
+    if model == ModelKind::PitchAccel && !read.has_accel {
+        bail!("{}: --model pitch-accel needs the acc_fwd_m_s2 and acc_up_m_s2 columns", a.input.display());
     }
     let rule = match a.rule {
         RuleArg::Confirm => DecisionRule::Confirm,
@@ -124,7 +137,9 @@ pub fn run(a: DetectArgs) -> Result<()> {
     let q = match model {
         ModelKind::RangeOnly => a.tremor_deg.to_radians(),
         ModelKind::GammaFree => a.process_noise.unwrap_or(0.3),
-        ModelKind::KnownAngle => a.process_noise.unwrap_or(0.002),
+        ModelKind::KnownAngle | ModelKind::PitchAccel | ModelKind::PitchGait => {
+            a.process_noise.unwrap_or(tuned::PLANE_NOISE)
+        }
     };
     if !(0.0..=tuned::TURN_JERK_MAX).contains(&a.turn_jerk) {
         bail!("--turn-jerk {} must be between 0 and {}", a.turn_jerk, tuned::TURN_JERK_MAX);
@@ -144,8 +159,11 @@ pub fn run(a: DetectArgs) -> Result<()> {
         .iter()
         .map(|r| {
             let mut s = r.sample;
-            if model != ModelKind::KnownAngle {
+            if !model.needs_pitch() {
                 s.pitch_rad = None;
+            }
+            if model != ModelKind::PitchAccel {
+                s.accel_m_s2 = None;
             }
             s
         })

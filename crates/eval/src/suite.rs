@@ -156,6 +156,7 @@ impl RunSpec {
                 PitchNoise {
                     bias_rad_s: (-0.2 + 0.4 * rng.random::<f64>()).to_radians(),
                     sigma_rad: 0.02f64.to_radians(),
+                    ..Default::default()
                 },
             ),
             HandClass::Paper => (
@@ -168,7 +169,7 @@ impl RunSpec {
                 },
                 0.0,
                 0.0,
-                PitchNoise { bias_rad_s: 0.0, sigma_rad: 0.02f64.to_radians() },
+                PitchNoise { bias_rad_s: 0.0, sigma_rad: 0.02f64.to_radians(), ..Default::default() },
             ),
         };
         let cfg = MotionConfig {
@@ -181,6 +182,7 @@ impl RunSpec {
             speed_variation_period_s: span / omega,
             tremor_rms_rad: tremor,
             tremor_band_hz: (8.0, 12.0),
+            gait: vcane_sim::Gait::None,
             seed: self.seed,
         };
         let motion = Motion::new(cfg)?;
@@ -190,6 +192,7 @@ impl RunSpec {
             outlier_rate: 0.004,
             dropout_rate: 0.01,
             pitch,
+            accel: None,
             seed: self.seed ^ 0xa5a5,
         };
         let p = simulate(&scene, &motion, &sampling, &noise)?;

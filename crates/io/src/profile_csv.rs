@@ -8,6 +8,10 @@
 //! - `t_s` (required): time in seconds; must not go backwards.
 //! - `range_m` (required): range in metres; **empty means no return** (never a guessed value).
 //! - `pitch_rad` (optional): pointing angle in radians, positive up; empty when unknown.
+//! - `acc_fwd_m_s2`, `acc_up_m_s2` (optional, both or neither): the linear acceleration
+//!   (gravity removed) of the sensor's optical centre in the world frame, along the horizontal
+//!   direction the device points in and straight up, as a fusion IMU reports it; at most 16 g;
+//!   both empty when unknown.
 //!
 //! Other columns (`spot_px`, `score`, ...) may follow and are ignored by readers that do not need
 //! them. Column order is free; the header names them.
@@ -55,6 +59,8 @@ pub struct ReadProfile {
     pub rows: Vec<ProfileRow>,
     /// Whether the file has a `pitch_rad` column.
     pub has_pitch: bool,
+    /// Whether the file has the `acc_fwd_m_s2` and `acc_up_m_s2` columns.
+    pub has_accel: bool,
     /// Rows skipped with `keep_going`, with the reason.
     pub skipped: Vec<CsvError>,
 }
@@ -95,7 +101,20 @@ pub fn read_profile_from(
         )
     })?;
     let p_col = col("pitch_rad");
-    let mut out = ReadProfile { has_pitch: p_col.is_some(), ..Default::default() };
+    let a_cols = match (col("acc_fwd_m_s2"), col("acc_up_m_s2")) {
+        (Some(f), Some(u)) => Some((f, u)),
+        (None, None) => None,
+        (f, _) => {
+            let (has, lacks) =
+                if f.is_some() { ("acc_fwd_m_s2", "acc_up_m_s2") } else { ("acc_up_m_s2", "acc_fwd_m_s2") };
+            return Err(err(
+                Some(1),
+                format!("column {has} without {lacks}: give both accelerations or neither"),
+            ));
+        }
+    };
+    let mut out =
+        ReadProfile { has_pitch: p_col.is_some(), has_accel: a_cols.is_some(), ..Default::default() };
     let mut last_t: Option<f64> = None;
     for record in rdr.records() {
         let parsed = (|| {
@@ -134,12 +153,35 @@ pub fn read_profile_from(
                 Some(c) => num(c, "pitch_rad", true)?,
                 None => None,
             };
+            let accel_m_s2 = match a_cols {
+                Some((f, u)) => match (num(f, "acc_fwd_m_s2", true)?, num(u, "acc_up_m_s2", true)?) {
+                    (Some(f), Some(u)) => {
+                        for (n, v) in [("acc_fwd_m_s2", f), ("acc_up_m_s2", u)] {
+                            if v.abs() > MAX_ACCEL_M_S2 {
+                                return Err(err(
+                                    Some(line),
+                                    format!("{n} {v} is beyond 16 g ({MAX_ACCEL_M_S2} m/s^2)"),
+                                ));
+                            }
+                        }
+                        Some([f, u])
+                    }
+                    (None, None) => None,
+                    _ => {
+                        return Err(err(
+                            Some(line),
+                            "acc_fwd_m_s2 and acc_up_m_s2 must be both given or both empty".into(),
+                        ));
+                    }
+                },
+                None => None,
+            };
             if let Some(prev) = last_t
                 && t_s < prev
             {
                 return Err(err(Some(line), format!("t_s goes backwards ({t_s} after {prev})")));
             }
-            Ok(ProfileRow { line, sample: RangeSample { t_s, range_m, pitch_rad, accel_m_s2: None } })
+            Ok(ProfileRow { line, sample: RangeSample { t_s, range_m, pitch_rad, accel_m_s2 } })
         })();
         match parsed {
             Ok(row) => {
@@ -153,6 +195,9 @@ pub fn read_profile_from(
     Ok(out)
 }
 
+/// Largest acceleration a row may carry, m/s^2 (16 g, a MEMS accelerometer's widest range).
+pub const MAX_ACCEL_M_S2: f64 = 16.0 * 9.80665;
+
 /// Write samples as a range-profile CSV (atomically). `pitch` chooses whether the `pitch_rad`
 /// column is written.
 pub fn write_profile(path: &Path, samples: &[RangeSample], pitch: bool) -> std::io::Result<()> {
@@ -165,7 +210,13 @@ pub fn write_profile_to(
     samples: &[RangeSample],
     pitch: bool,
 ) -> std::io::Result<()> {
-    writeln!(w, "{}", if pitch { "t_s,range_m,pitch_rad" } else { "t_s,range_m" })?;
+    let accel = pitch && samples.iter().any(|s| s.accel_m_s2.is_some());
+    let header = match (pitch, accel) {
+        (true, true) => "t_s,range_m,pitch_rad,acc_fwd_m_s2,acc_up_m_s2",
+        (true, false) => "t_s,range_m,pitch_rad",
+        _ => "t_s,range_m",
+    };
+    writeln!(w, "{header}")?;
     for s in samples {
         write!(w, "{}", s.t_s)?;
         match s.range_m {
@@ -176,6 +227,12 @@ pub fn write_profile_to(
             match s.pitch_rad {
                 Some(p) => write!(w, ",{p}")?,
                 None => write!(w, ",")?,
+            }
+        }
+        if accel {
+            match s.accel_m_s2 {
+                Some([f, u]) => write!(w, ",{f},{u}")?,
+                None => write!(w, ",,")?,
             }
         }
         writeln!(w)?;
@@ -220,11 +277,11 @@ mod tests {
         let samples = vec![
             RangeSample::new(0.0, 1.234567891).with_pitch(-0.5),
             RangeSample::no_return(1.0 / 15.0).with_pitch(-0.49),
-            RangeSample::new(2.0 / 15.0, 3.0),
+            RangeSample::new(2.0 / 15.0, 3.0).with_accel([0.25, -1.5]),
         ];
         write_profile(&path, &samples, true).unwrap();
         let back = read_profile(&path, false).unwrap();
-        assert!(back.has_pitch);
+        assert!(back.has_pitch && back.has_accel);
         let got: Vec<RangeSample> = back.rows.iter().map(|r| r.sample).collect();
         assert_eq!(got, samples);
         assert_eq!(back.rows[2].line, 4);
@@ -239,6 +296,10 @@ mod tests {
             ("t_s,range_m\n0,1\n0.2,1\n0.1,1\n", 4, "backwards"),
             ("t_s,range_m\n0,1\n,1\n", 3, "t_s is empty"),
             ("t_s,range_m\n0,1\n0.1,1,7\n", 3, "malformed"),
+            ("t_s,range_m,acc_fwd_m_s2,acc_up_m_s2\n0,1,0,0\n0.1,1,200,0\n", 3, "beyond 16 g"),
+            ("t_s,range_m,acc_fwd_m_s2,acc_up_m_s2\n0,1,0,0\n0.1,1,,0\n", 3, "both given or both empty"),
+            ("t_s,range_m,acc_fwd_m_s2,acc_up_m_s2\n0,1,NaN,0\n", 2, "NaN"),
+            ("t_s,range_m,acc_up_m_s2\n0,1,0\n", 1, "without acc_fwd_m_s2"),
         ];
         for (text, line, what) in cases {
             let e = read(text, false).unwrap_err();

@@ -189,9 +189,11 @@ impl Config {
                 tuned::TURN_JERK_MAX
             ));
         }
-        if !["auto", "known-angle", "range-only", "gamma-free"].contains(&t.model.as_str()) {
+        if !["auto", "pitch-accel", "pitch-gait", "known-angle", "range-only", "gamma-free"]
+            .contains(&t.model.as_str())
+        {
             return Err(format!(
-                "tracker.model {:?}: use auto, known-angle, range-only or gamma-free",
+                "tracker.model {:?}: use auto, pitch-accel, pitch-gait, known-angle, range-only or gamma-free",
                 t.model
             ));
         }
@@ -246,7 +248,9 @@ impl Config {
         let t = &self.tracker;
         let noise = self.observation_noise()?;
         let (model, process_noise) = match (t.model.as_str(), has_pitch) {
-            ("known-angle", _) | ("auto", true) => (ModelKind::KnownAngle, 0.002),
+            ("known-angle", _) => (ModelKind::KnownAngle, tuned::PLANE_NOISE),
+            ("pitch-gait", _) | ("auto", true) => (ModelKind::PitchGait, tuned::PLANE_NOISE),
+            ("pitch-accel", _) => (ModelKind::PitchAccel, tuned::PLANE_NOISE),
             ("gamma-free", _) => (ModelKind::GammaFree, 0.3),
             _ => (ModelKind::RangeOnly, t.tremor_deg.to_radians()),
         };

@@ -333,9 +333,11 @@ pub fn simulated_profile(
         speed_variation_period_s: 2.0,
         tremor_rms_rad: 0.2f64.to_radians(),
         tremor_band_hz: (8.0, 12.0),
+        gait: vcane_sim::Gait::None,
         seed,
     })?;
-    let pitch = PitchNoise { bias_rad_s: 0.1f64.to_radians(), sigma_rad: 0.02f64.to_radians() };
+    let pitch =
+        PitchNoise { bias_rad_s: 0.1f64.to_radians(), sigma_rad: 0.02f64.to_radians(), ..Default::default() };
     let noise = if range_noise {
         NoiseConfig {
             range: RangeNoise::Camera {
@@ -346,6 +348,7 @@ pub fn simulated_profile(
             outlier_rate: 0.004,
             dropout_rate: 0.01,
             pitch,
+            accel: None,
             seed,
         }
     } else {

@@ -3,6 +3,7 @@
 //! - [`scene`]: the world as a vertical section (TOML format documented there);
 //!   [`library`]: the built-in scenes.
 //! - [`motion`]: the hand pivoting the device (trajectory, wrist offset, tremor, walking).
+//! - [`gait`]: the walking hand's bob, surge and pitch wobble (real traces or parametric).
 //! - [`raycast`]: where the beam meets the scene.
 //! - [`noise`]: what a real sensor makes of the true range and pitch.
 //! - [`profile`]: sampled range profiles with their ground truth.
@@ -11,6 +12,7 @@
 #![warn(missing_docs)]
 
 pub mod camera;
+pub mod gait;
 pub mod library;
 pub mod motion;
 pub mod noise;
@@ -19,7 +21,8 @@ pub mod raycast;
 pub mod scene;
 pub mod sequence;
 
+pub use gait::{Gait, GaitParams, GaitTrace};
 pub use motion::{Hand, Motion, MotionConfig, Pose, Trajectory};
-pub use noise::{NoiseConfig, PitchNoise, RangeNoise};
+pub use noise::{AccelNoise, ImuPart, NoiseConfig, PitchNoise, RangeNoise};
 pub use profile::{Profile, SamplingConfig, SimSample, Transition, TransitionKind, simulate};
 pub use scene::{Scene, SceneError, SurfaceKind};

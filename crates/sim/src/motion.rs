@@ -10,6 +10,8 @@ use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use std::f64::consts::TAU;
 
+use crate::gait::Gait;
+
 /// The shape of the pitch trajectory.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Trajectory {
@@ -92,6 +94,8 @@ pub struct MotionConfig {
     pub tremor_rms_rad: f64,
     /// Tremor frequency band, hertz (each component is drawn from it).
     pub tremor_band_hz: (f64, f64),
+    /// The walking gait on top of the sweep (bob, surge, pitch wobble).
+    pub gait: Gait,
     /// Seed of the random phases and frequencies.
     pub seed: u64,
 }
@@ -115,6 +119,7 @@ impl MotionConfig {
             speed_variation_period_s: 1.0,
             tremor_rms_rad: 0.0,
             tremor_band_hz: (8.0, 12.0),
+            gait: Gait::None,
             seed: 0,
         }
     }
@@ -306,13 +311,14 @@ impl Motion {
 
     /// The sensor's pose at time `t_s`.
     pub fn pose(&self, t_s: f64) -> Pose {
-        let mut pitch = self.nominal_pitch_rad(t_s);
+        let gait = self.cfg.gait.offset(t_s);
+        let mut pitch = self.nominal_pitch_rad(t_s) + gait.pitch_rad;
         for (a, f, ph) in self.tremor {
             pitch += a * (TAU * f * t_s + ph).sin();
         }
         let h = self.cfg.hand;
         let (s, c) = pitch.sin_cos();
-        let wrist = [h.wrist_x_m + h.walk_speed_m_s * t_s, h.wrist_height_m];
+        let wrist = [h.wrist_x_m + h.walk_speed_m_s * t_s + gait.forward_m, h.wrist_height_m + gait.up_m];
         Pose {
             origin: [
                 wrist[0] + h.offset_forward_m * c - h.offset_up_m * s,
@@ -320,6 +326,17 @@ impl Motion {
             ],
             pitch_rad: pitch,
         }
+    }
+}
+
+impl Motion {
+    /// Linear acceleration of the optical centre at `t_s`, world frame `[forward, up]`, m/s^2
+    /// (what a fusion IMU on the device reports, gravity removed): a central second difference
+    /// of the smooth pose.
+    pub fn accel_m_s2(&self, t_s: f64) -> [f64; 2] {
+        const H: f64 = 2e-3;
+        let (a, b, c) = (self.pose(t_s - H).origin, self.pose(t_s).origin, self.pose(t_s + H).origin);
+        [(a[0] - 2.0 * b[0] + c[0]) / (H * H), (a[1] - 2.0 * b[1] + c[1]) / (H * H)]
     }
 }
 
@@ -389,6 +406,31 @@ mod tests {
         let p = m.pose(0.0);
         assert!((p.origin[0] - 0.1 * (-1.0f64).cos()).abs() < 1e-12);
         assert!((p.origin[1] - (1.0 + 0.1 * (-1.0f64).sin())).abs() < 1e-12);
+    }
+
+    #[test]
+    fn a_walking_wrist_bobs_and_its_acceleration_is_the_bob_s() {
+        let mut cfg = MotionConfig::ideal(1.0, -1.0, -0.2, 0.2);
+        cfg.hand.walk_speed_m_s = 1.0;
+        cfg.gait = Gait::Parametric(crate::gait::GaitParams {
+            step_hz: 2.0,
+            vertical_peak_m: 0.03,
+            harmonic: 0.0,
+            surge_peak_m: 0.0,
+            pitch_rms_rad: 0.0,
+            phases: [0.0; 4],
+        });
+        let m = Motion::new(cfg).unwrap();
+        // At t = 1/8 s the bob is at its peak: 3 cm up, accelerating down at A w^2.
+        let t = 0.125;
+        let p = m.pose(t);
+        let flat = Motion::new(MotionConfig::ideal(1.0, -1.0, -0.2, 0.2)).unwrap().pose(t);
+        assert!((p.origin[1] - flat.origin[1] - 0.03).abs() < 1e-9);
+        assert!((p.origin[0] - flat.origin[0] - 0.125).abs() < 1e-9);
+        let w = TAU * 2.0;
+        let a = m.accel_m_s2(t);
+        let rot = Motion::new(MotionConfig::ideal(1.0, -1.0, -0.2, 0.2)).unwrap().accel_m_s2(t);
+        assert!((a[1] - rot[1] + 0.03 * w * w).abs() < 1e-3, "{a:?}");
     }
 
     #[test]

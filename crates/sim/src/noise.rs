@@ -38,10 +38,70 @@ pub enum RangeNoise {
 /// How the pitch reading (a gyro integrated into an angle) is corrupted.
 #[derive(Clone, Copy, Debug, PartialEq, Default)]
 pub struct PitchNoise {
-    /// Constant rate bias of the gyro, integrated into a drift, radians per second.
+    /// Constant rate bias of the gyro (the residual after a power-on calibration), integrated
+    /// into a drift, radians per second.
     pub bias_rad_s: f64,
     /// White noise on each pitch reading, radians.
     pub sigma_rad: f64,
+    /// The gyro's rate noise density (angle random walk), rad/s/sqrt(Hz): the integrated pitch
+    /// wanders as a random walk of `density * sqrt(t)`.
+    pub arw_rad_s_rt_hz: f64,
+    /// Relative scale error of the gyro (0.01 = 1 %): the pitch's change since the start is
+    /// read that much too large.
+    pub scale_error: f64,
+    /// How late the IMU's readings are against the range sample they are paired with, seconds
+    /// (a sample-time misalignment between the two sensors).
+    pub lag_s: f64,
+}
+
+/// How the accelerometer's world-frame linear acceleration is corrupted (`None` in
+/// [`NoiseConfig::accel`]: the device has no accelerometer output).
+#[derive(Clone, Copy, Debug, PartialEq, Default)]
+pub struct AccelNoise {
+    /// White noise on each reading, m/s^2.
+    pub sigma_m_s2: f64,
+    /// Constant bias `[forward, up]`, m/s^2.
+    pub bias_m_s2: [f64; 2],
+}
+
+/// A MEMS IMU part, by its datasheet's gyro noise density.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub enum ImuPart {
+    /// Bosch BMI160 (0.007 deg/s/sqrt(Hz); the phone of the hand-imu traces).
+    Bmi160,
+    /// Bosch BMI088 (0.014 deg/s/sqrt(Hz)).
+    Bmi088,
+    /// TDK InvenSense ICM-42688-P (0.0028 deg/s/sqrt(Hz)).
+    Icm42688,
+}
+
+impl ImuPart {
+    /// All of them.
+    pub const ALL: [ImuPart; 3] = [ImuPart::Bmi160, ImuPart::Bmi088, ImuPart::Icm42688];
+
+    /// Gyro rate noise density, rad/s/sqrt(Hz).
+    pub fn gyro_density_rad_s_rt_hz(self) -> f64 {
+        match self {
+            ImuPart::Bmi160 => 0.007f64,
+            ImuPart::Bmi088 => 0.014,
+            ImuPart::Icm42688 => 0.0028,
+        }
+        .to_radians()
+    }
+
+    /// Name, as on the command line.
+    pub fn name(self) -> &'static str {
+        match self {
+            ImuPart::Bmi160 => "bmi160",
+            ImuPart::Bmi088 => "bmi088",
+            ImuPart::Icm42688 => "icm42688",
+        }
+    }
+
+    /// Parse a name.
+    pub fn parse(text: &str) -> Option<ImuPart> {
+        ImuPart::ALL.into_iter().find(|p| p.name() == text)
+    }
 }
 
 /// All measurement noise of a simulated run.
@@ -55,6 +115,8 @@ pub struct NoiseConfig {
     pub dropout_rate: f64,
     /// Pitch reading noise.
     pub pitch: PitchNoise,
+    /// Accelerometer noise; `None` when the samples carry no acceleration.
+    pub accel: Option<AccelNoise>,
     /// Seed of the noise (independent of the motion's seed).
     pub seed: u64,
 }
@@ -65,7 +127,14 @@ impl NoiseConfig {
         range: RangeNoise::Exact,
         outlier_rate: 0.0,
         dropout_rate: 0.0,
-        pitch: PitchNoise { bias_rad_s: 0.0, sigma_rad: 0.0 },
+        pitch: PitchNoise {
+            bias_rad_s: 0.0,
+            sigma_rad: 0.0,
+            arw_rad_s_rt_hz: 0.0,
+            scale_error: 0.0,
+            lag_s: 0.0,
+        },
+        accel: None,
         seed: 0,
     };
 
@@ -90,8 +159,17 @@ impl NoiseConfig {
                 }
             }
         }
-        if !self.pitch.bias_rad_s.is_finite() || !(self.pitch.sigma_rad >= 0.0) {
+        let p = self.pitch;
+        if !p.bias_rad_s.is_finite() || !(p.sigma_rad >= 0.0) || !(p.arw_rad_s_rt_hz >= 0.0) {
             return Err("pitch noise must be finite and non-negative".into());
+        }
+        if !(p.scale_error.abs() <= 0.1) || !(p.lag_s.abs() <= 0.1) {
+            return Err("gyro scale error must be within 10 % and the IMU's lag within 100 ms".into());
+        }
+        if let Some(a) = self.accel
+            && !(a.sigma_m_s2 >= 0.0 && a.sigma_m_s2 <= 10.0 && a.bias_m_s2.iter().all(|b| b.abs() <= 10.0))
+        {
+            return Err("accelerometer noise and bias must be within 0..=10 m/s^2".into());
         }
         Ok(())
     }
@@ -102,13 +180,26 @@ impl NoiseConfig {
 pub struct Noise {
     cfg: NoiseConfig,
     rng: ChaCha8Rng,
+    /// The IMU's own stream (so that adding an accelerometer leaves the range noise as it was).
+    imu_rng: ChaCha8Rng,
     max_range_m: f64,
+    /// Gyro random walk so far, radians, and the time it was last advanced.
+    walk: (f64, Option<f64>),
+    /// True pitch at the first reading (the scale error applies to the change since).
+    pitch0: Option<f64>,
 }
 
 impl Noise {
     /// A new source; `max_range_m` bounds the spurious returns.
     pub fn new(cfg: NoiseConfig, max_range_m: f64) -> Noise {
-        Noise { rng: ChaCha8Rng::seed_from_u64(cfg.seed ^ 0x006e_6f69_7365), cfg, max_range_m }
+        Noise {
+            rng: ChaCha8Rng::seed_from_u64(cfg.seed ^ 0x006e_6f69_7365),
+            imu_rng: ChaCha8Rng::seed_from_u64(cfg.seed ^ 0x0069_6d75),
+            cfg,
+            max_range_m,
+            walk: (0.0, None),
+            pitch0: None,
+        }
     }
 
     fn gauss(&mut self) -> f64 {
@@ -155,10 +246,31 @@ impl Noise {
         }
     }
 
-    /// The measured pitch at time `t_s` for a true pitch.
+    /// The measured pitch at time `t_s` for a true pitch (taken at the IMU's time, see
+    /// [`PitchNoise::lag_s`]): the true pitch with the gyro's scale error on its change since
+    /// the first reading, its bias integrated into a drift, its angle random walk, and white
+    /// reading noise. Call in time order.
     pub fn pitch(&mut self, t_s: f64, true_pitch_rad: f64) -> f64 {
         let g = self.gauss();
-        true_pitch_rad + self.cfg.pitch.bias_rad_s * t_s + self.cfg.pitch.sigma_rad * g
+        let p = self.cfg.pitch;
+        let (walk, last) = self.walk;
+        let dt = last.map_or(0.0, |l| (t_s - l).max(0.0));
+        let step: f64 = StandardNormal.sample(&mut self.imu_rng);
+        let walk = walk + p.arw_rad_s_rt_hz * dt.sqrt() * step;
+        self.walk = (walk, Some(t_s));
+        let p0 = *self.pitch0.get_or_insert(true_pitch_rad);
+        true_pitch_rad + p.scale_error * (true_pitch_rad - p0) + p.bias_rad_s * t_s + walk + p.sigma_rad * g
+    }
+
+    /// The measured acceleration for a true one, or `None` without an accelerometer.
+    pub fn accel(&mut self, true_m_s2: [f64; 2]) -> Option<[f64; 2]> {
+        let a = self.cfg.accel?;
+        let (g0, g1): (f64, f64) =
+            (StandardNormal.sample(&mut self.imu_rng), StandardNormal.sample(&mut self.imu_rng));
+        Some([
+            true_m_s2[0] + a.bias_m_s2[0] + a.sigma_m_s2 * g0,
+            true_m_s2[1] + a.bias_m_s2[1] + a.sigma_m_s2 * g1,
+        ])
     }
 }
 

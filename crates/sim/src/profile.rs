@@ -297,7 +297,10 @@ pub fn simulate(
         }
         prev = Some((t_s, seg));
         let range_m = rng.range(ret);
-        let pitch = rng.pitch(t_s, pose.pitch_rad);
+        // The IMU's reading paired with this sample was taken `lag_s` earlier.
+        let t_imu = t_s - noise.pitch.lag_s;
+        let pitch = rng.pitch(t_s, motion.pose(t_imu).pitch_rad);
+        let accel_m_s2 = if noise.accel.is_some() { rng.accel(motion.accel_m_s2(t_imu)) } else { None };
         samples.push(SimSample {
             index,
             t_s,
@@ -306,7 +309,7 @@ pub fn simulate(
             true_range_m: ret,
             segment: hit.map(|h| h.segment),
             incidence_rad: hit.map(|h| h.incidence_rad),
-            measured: RangeSample { t_s, range_m, pitch_rad: Some(pitch), accel_m_s2: None },
+            measured: RangeSample { t_s, range_m, pitch_rad: Some(pitch), accel_m_s2 },
         });
     }
     Ok(Profile { samples, transitions })

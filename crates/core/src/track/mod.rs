@@ -19,6 +19,7 @@
 
 mod gamma_free;
 mod known_angle;
+pub mod moving;
 mod noise;
 mod range_only;
 pub mod stats;
@@ -26,6 +27,7 @@ pub mod tuned;
 
 pub use gamma_free::{GammaFree, eq10, eq10_jacobian};
 pub use known_angle::KnownAngle;
+pub use moving::{MovingConfig, MovingPivot};
 pub use noise::ObservationNoise;
 pub use range_only::RangeOnly;
 
@@ -55,9 +57,10 @@ pub trait PlaneModel {
     fn correct(&mut self, z_m: f64, r_m2: f64) -> f64;
     /// Accept the last prediction without an observation (a rejected or missing sample).
     fn coast(&mut self);
-    /// The index and time of the sample the next call of [`PlaneModel::init`] or
-    /// [`PlaneModel::predict`] is about (for models that follow the hand's motion in time).
-    fn at_sample(&mut self, _index: u64, _t_s: f64) {}
+    /// The index, time and optical-centre acceleration (`[forward, up]`, m/s^2, when an IMU
+    /// gives it) of the sample the next call of [`PlaneModel::init`] or [`PlaneModel::predict`]
+    /// is about (for models that follow the hand's motion in time).
+    fn at_sample(&mut self, _index: u64, _t_s: f64, _accel_m_s2: Option<[f64; 2]>) {}
 }
 
 /// Any model, chosen at run time.
@@ -72,6 +75,8 @@ pub enum AnyModel {
     KnownAngle(KnownAngle),
     /// The range-only model with tremor.
     RangeOnly(RangeOnly),
+    /// The known-angle model over a moving pivot (a walking hand).
+    Moving(MovingPivot),
 }
 
 macro_rules! dispatch {
@@ -80,6 +85,7 @@ macro_rules! dispatch {
             AnyModel::GammaFree($m) => $e,
             AnyModel::KnownAngle($m) => $e,
             AnyModel::RangeOnly($m) => $e,
+            AnyModel::Moving($m) => $e,
         }
     };
 }
@@ -103,8 +109,8 @@ impl PlaneModel for AnyModel {
     fn coast(&mut self) {
         dispatch!(self, m => m.coast())
     }
-    fn at_sample(&mut self, index: u64, t_s: f64) {
-        dispatch!(self, m => m.at_sample(index, t_s))
+    fn at_sample(&mut self, index: u64, t_s: f64, accel_m_s2: Option<[f64; 2]>) {
+        dispatch!(self, m => m.at_sample(index, t_s, accel_m_s2))
     }
 }
 
@@ -247,6 +253,7 @@ struct Candidate {
     z_m: f64,
     r_m2: f64,
     pitch_rad: Option<f64>,
+    accel_m_s2: Option<[f64; 2]>,
     predicted_m: f64,
     innovation_m: f64,
 }
@@ -360,7 +367,7 @@ impl<M: PlaneModel> Tracker<M> {
 
     /// Feed an accepted sample to the model (initialising or correcting).
     fn feed(&mut self, c: Candidate) {
-        self.model.at_sample(c.index, c.t_s);
+        self.model.at_sample(c.index, c.t_s, c.accel_m_s2);
         if self.model.ready() {
             if self.model.predict(c.pitch_rad).is_some() {
                 self.model.correct(c.z_m, c.r_m2);
@@ -401,7 +408,7 @@ impl<M: PlaneModel> Tracker<M> {
                     self.restart([]);
                 } else if self.model.ready() {
                     // Advance the time-indexed model across the missing sample.
-                    self.model.at_sample(index, s.t_s);
+                    self.model.at_sample(index, s.t_s, s.accel_m_s2);
                     let _ = self.model.predict(s.pitch_rad);
                     self.model.coast();
                 }
@@ -417,6 +424,7 @@ impl<M: PlaneModel> Tracker<M> {
             z_m: z,
             r_m2: r,
             pitch_rad: s.pitch_rad,
+            accel_m_s2: s.accel_m_s2,
             predicted_m: z,
             innovation_m: 0.0,
         };
@@ -426,7 +434,7 @@ impl<M: PlaneModel> Tracker<M> {
             step.status = Status::Initialising;
             return step;
         }
-        self.model.at_sample(index, s.t_s);
+        self.model.at_sample(index, s.t_s, s.accel_m_s2);
         let Some(pred) = self.model.predict(s.pitch_rad) else {
             // The model cannot predict here (the beam leaves the plane): start again.
             self.restart([this]);

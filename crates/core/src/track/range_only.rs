@@ -622,7 +622,7 @@ impl PlaneModel for RangeOnly {
         est
     }
 
-    fn at_sample(&mut self, _index: u64, t_s: f64) {
+    fn at_sample(&mut self, _index: u64, t_s: f64, _accel_m_s2: Option<[f64; 2]>) {
         let dt = t_s - self.now_s;
         if dt > 0.0 && dt.is_finite() {
             // The typical period, for a repeated timestamp.
@@ -669,11 +669,11 @@ mod tests {
         let d = |i: usize| rho / (psi0 + w * i as f64).cos();
         // One sample a second: the speeds are radians per sample.
         for i in 0..2 {
-            m.at_sample(i as u64, i as f64);
+            m.at_sample(i as u64, i as f64, None);
             m.init(None, d(i), r);
         }
         for i in 2..80 {
-            m.at_sample(i as u64, i as f64);
+            m.at_sample(i as u64, i as f64, None);
             let p = m.predict(None).unwrap();
             if i > 40 {
                 assert!((p.range_m - d(i)).abs() < 1e-3 * d(i), "{i}: {} vs {}", p.range_m, d(i));
@@ -692,11 +692,11 @@ mod tests {
         // A floor seen at a steep angle fixes the step well.
         let d = |i: usize| 1.0 / (1.0 + w * i as f64).cos();
         for i in 0..2 {
-            m.at_sample(i as u64, i as f64);
+            m.at_sample(i as u64, i as f64, None);
             m.init(None, d(i), r);
         }
         for i in 2..60 {
-            m.at_sample(i as u64, i as f64);
+            m.at_sample(i as u64, i as f64, None);
             m.predict(None).unwrap();
             m.correct(d(i), r);
         }
@@ -706,11 +706,11 @@ mod tests {
         // unobservable; the next track must not inherit what this one made of it.
         m.reset();
         for i in 60..62 {
-            m.at_sample(i, i as f64);
+            m.at_sample(i, i as f64, None);
             m.init(None, 2.0, r);
         }
         for i in 62..100 {
-            m.at_sample(i, i as f64);
+            m.at_sample(i, i as f64, None);
             m.predict(None).unwrap();
             m.correct(2.0, r);
         }
@@ -727,11 +727,11 @@ mod tests {
         let start = |known: bool| {
             let mut m = RangeOnly::new(0.0, 0.0, 0.02, w, 0.0);
             m.speed_known = known;
-            m.at_sample(0, 0.0);
+            m.at_sample(0, 0.0, None);
             m.init(None, 1.0 / psi0.cos(), r);
-            m.at_sample(1, 1.0);
+            m.at_sample(1, 1.0, None);
             m.init(None, 1.0 / (psi0 + 0.3 * w).cos(), r);
-            m.at_sample(2, 2.0);
+            m.at_sample(2, 2.0, None);
             m.predict(None)
         };
         // Before any track has taught the hand's speed, a wide first track must be allowed to
@@ -760,7 +760,7 @@ mod tests {
             // At 15 Hz.
             let mut m = RangeOnly::new(0.0, 0.0, 0.0775, w * 15.0, 0.0);
             for i in 0..edge {
-                m.at_sample(i as u64, i as f64 / 15.0);
+                m.at_sample(i as u64, i as f64 / 15.0, None);
                 if !m.ready() {
                     m.init(None, floor_then_wall(i, w), r);
                 } else {
@@ -775,13 +775,13 @@ mod tests {
             }
             let mut i = edge;
             while !m.ready() {
-                m.at_sample(i as u64, i as f64 / 15.0);
+                m.at_sample(i as u64, i as f64 / 15.0, None);
                 m.init(None, floor_then_wall(i, w), r);
                 i += 1;
             }
             let mut sd = [0.0; 3];
             for (k, i) in (i..i + 3).enumerate() {
-                m.at_sample(i as u64, i as f64 / 15.0);
+                m.at_sample(i as u64, i as f64 / 15.0, None);
                 let p = m.predict(None).unwrap();
                 assert!((p.range_m - floor_then_wall(i, w)).abs() < 3.0 * (p.variance_m2 + r).sqrt());
                 sd[k] = p.variance_m2.sqrt();
@@ -825,7 +825,7 @@ mod tests {
         let mut started = None;
         for i in 0..400 {
             let (t, d) = slow_floor(i, 100.0);
-            m.at_sample(i as u64, t);
+            m.at_sample(i as u64, t, None);
             if !m.ready() {
                 m.init(None, d, r);
                 started = Some(i);

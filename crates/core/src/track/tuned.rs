@@ -2,6 +2,7 @@
 //! rule and a gate into a ready [`Tracker`], shared by the evaluation, `vcane detect` and the
 //! live pipeline (so that what is measured is what runs).
 
+use super::moving::{Motion, MovingConfig, MovingPivot};
 use super::{
     AnyModel, Cusum, DecisionRule, GammaFree, KnownAngle, ObservationNoise, RangeOnly, Tracker, TrackerConfig,
 };
@@ -16,7 +17,44 @@ pub enum ModelKind {
     KnownAngle,
     /// Range only, with angle, rate and tremor modelled.
     RangeOnly,
+    /// Pitch and the optical centre's acceleration, over a moving (walking) pivot.
+    PitchAccel,
+    /// Pitch only, over a moving pivot whose motion follows the gait's dynamics.
+    PitchGait,
 }
+
+impl ModelKind {
+    /// Whether the model needs the pitch of every sample.
+    pub fn needs_pitch(self) -> bool {
+        matches!(self, ModelKind::KnownAngle | ModelKind::PitchAccel | ModelKind::PitchGait)
+    }
+}
+
+/// Unmodelled acceleration of the optical centre when the accelerometer gives it, m^2/s^3: its
+/// noise and bias drift, and its misalignment in time against the range sensor (10 ms of a
+/// gait's 40 m/s^3 jerk).
+pub const WALK_ACCEL_DENSITY: f64 = 0.02;
+
+/// The wrist's acceleration along a surface's normal as a white process, m^2/s^3: a 2.4 cm RMS
+/// bob at 1.9 Hz accelerates at about 3.4 m/s^2 RMS.
+pub const WALK_GAIT_DENSITY: f64 = 0.4;
+
+/// Speed of the device along a new surface's normal before the track has seen it, m/s: a walk
+/// towards a wall at up to 1.5 m/s.
+pub const WALK_SPEED_SIGMA_M_S: f64 = 1.5;
+
+/// Vertical speed of the device between tracks when the accelerometer's integral gives it, m/s.
+pub const WALK_VERTICAL_SPEED_SIGMA_ACCEL_M_S: f64 = 0.1;
+
+/// Vertical speed of the device between tracks from pitch alone, m/s: a 2.4 cm RMS bob at
+/// 1.9 Hz moves at about 0.3 m/s RMS.
+pub const WALK_VERTICAL_SPEED_SIGMA_GAIT_M_S: f64 = 0.35;
+
+/// Uncertainty of the sensor's forward offset from the wrist before it is learned, metres.
+pub const OFFSET_SIGMA_M: f64 = 0.05;
+
+/// Accelerometer bias along a surface's normal before it is learned, m/s^2.
+pub const ACCEL_BIAS_SIGMA_M_S2: f64 = 0.05;
 
 /// The gate the sample after a candidate must fail too (with [`DecisionRule::Confirm`]).
 pub const CONFIRM_GATE: f64 = 0.999;
@@ -44,6 +82,10 @@ pub const RANGE_ONLY_TURN_JERK: f64 = 0.1;
 /// worth tracking).
 pub const TURN_JERK_MAX: f64 = 100.0;
 
+/// The plane's random walk per square root of radian swept for the models that know the pitch
+/// (`vcane eval`).
+pub const PLANE_NOISE: f64 = 0.002;
+
 /// Noise of a known pitch the known-angle model assumes, radians (a gyro-integrated pitch
 /// drifts a little between samples).
 pub const PITCH_SIGMA_RAD: f64 = 0.0005;
@@ -58,7 +100,9 @@ pub const RANGE_ONLY_TURN_JERK_STEADY: f64 = 1.0;
 pub fn default_gate(model: ModelKind, rule: DecisionRule) -> f64 {
     match (rule, model) {
         (DecisionRule::FirstFailure, _) => 0.99,
-        (DecisionRule::Confirm, ModelKind::KnownAngle) => 0.985,
+        (DecisionRule::Confirm, ModelKind::KnownAngle | ModelKind::PitchAccel | ModelKind::PitchGait) => {
+            0.985
+        }
         (DecisionRule::Confirm, _) => 0.999,
     }
 }
@@ -100,6 +144,25 @@ pub fn tracker(s: &Settings) -> Tracker<AnyModel> {
             RANGE_ONLY_FIRST_SPEED_RAD_S,
             s.turn_jerk,
         )),
+        ModelKind::PitchAccel | ModelKind::PitchGait => AnyModel::Moving(MovingPivot::new(MovingConfig {
+            motion: if s.model == ModelKind::PitchAccel { Motion::Accel } else { Motion::Gait },
+            accel_density_m2_s3: if s.model == ModelKind::PitchAccel {
+                WALK_ACCEL_DENSITY
+            } else {
+                WALK_GAIT_DENSITY
+            },
+            gait_density_m2_s3: WALK_GAIT_DENSITY,
+            plane_noise: s.process_noise,
+            pitch_sigma_rad: s.pitch_sigma_rad,
+            speed_sigma_m_s: WALK_SPEED_SIGMA_M_S,
+            vertical_speed_sigma_m_s: if s.model == ModelKind::PitchAccel {
+                WALK_VERTICAL_SPEED_SIGMA_ACCEL_M_S
+            } else {
+                WALK_VERTICAL_SPEED_SIGMA_GAIT_M_S
+            },
+            offset_prior_m: (s.offset_forward_m, OFFSET_SIGMA_M),
+            bias_sigma_m_s2: ACCEL_BIAS_SIGMA_M_S2,
+        })),
     };
     Tracker::new(
         m,

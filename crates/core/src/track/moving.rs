@@ -1,0 +1,488 @@
+//! The moving-pivot model: the pointing angle is known for every sample (a gyro or a fusion IMU)
+//! and the device moves while its owner walks, so a surface is a fixed line in the world, not a
+//! fixed line in the pivot's frame.
+//!
+//! A surface in the sweep's vertical plane is `n . p = rho`, with unit normal
+//! `n = (cos psi, sin psi)` pointing from the device towards the surface and `rho` the distance
+//! of the tracked point from it. Pitch is world-referenced, so a walking device changes only
+//! `rho`: `d rho / dt = w = -n . v`, with `v` the tracked point's velocity. The beam
+//! `u = (cos theta, sin theta)` from a sensor `a` ahead of the tracked point along the beam
+//! measures `h = rho / cos(theta - psi) - a` (the known-angle model's `h(theta)` in polar form).
+//!
+//! Two kinds of motion knowledge (one model, [`Motion`]):
+//! - [`Motion::Accel`]: the samples carry the optical centre's world-frame linear acceleration
+//!   (`RangeSample::accel_m_s2`), so the tracked point is the optical centre itself (`a = 0`):
+//!   `dw/dt = -n . acc + beta`, where `beta` (a state) absorbs the accelerometer's bias along the
+//!   normal. The floor fixes the height, the accelerometer how it moves between samples.
+//! - [`Motion::Gait`]: pitch only. The tracked point is the wrist; its motion along the normal is
+//!   a random acceleration of the gait's size (smooth and band-limited: a bob is followed, a jump
+//!   is not), and the fourth state is the sensor's forward offset `a` from the wrist, learned
+//!   online and carried from one track to the next.
+//!
+//! The state is `[psi, rho, w, c]` (`c` = `beta` or `a`); everything is fixed-size.
+
+use nalgebra::{Matrix4, Vector4};
+
+use super::{PlaneModel, Prediction};
+
+/// What the model knows about the device's motion.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Motion {
+    /// Pitch and the optical centre's acceleration.
+    Accel,
+    /// Pitch only; the wrist's motion follows the gait's dynamics.
+    Gait,
+}
+
+/// Tuning of the moving-pivot model.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct MovingConfig {
+    /// Which motion knowledge the model uses.
+    pub motion: Motion,
+    /// Spectral density of the unmodelled acceleration along the normal, m^2/s^3: the gait
+    /// itself for [`Motion::Gait`], the accelerometer's errors (noise, misalignment in time) for
+    /// [`Motion::Accel`] (also used for a sample that lacks its acceleration).
+    pub accel_density_m2_s3: f64,
+    /// The same for a sample without acceleration in [`Motion::Accel`].
+    pub gait_density_m2_s3: f64,
+    /// Random walk of the surface's direction per square root of radian swept (0 = a perfect
+    /// plane).
+    pub plane_noise: f64,
+    /// Noise of the pitch readings, radians.
+    pub pitch_sigma_rad: f64,
+    /// Standard deviation of the forward walking speed while no wall has shown it, m/s.
+    pub speed_sigma_m_s: f64,
+    /// Standard deviation of the vertical speed between tracks, m/s: the bob's, for
+    /// [`Motion::Gait`]; what integrating the accelerometer leaves, for [`Motion::Accel`].
+    pub vertical_speed_sigma_m_s: f64,
+    /// Prior of the sensor's forward offset from the wrist ([`Motion::Gait`]), metres, and its
+    /// standard deviation.
+    pub offset_prior_m: (f64, f64),
+    /// Standard deviation of the accelerometer's bias along a new normal ([`Motion::Accel`]),
+    /// m/s^2.
+    pub bias_sigma_m_s2: f64,
+}
+
+/// The last prediction, kept for its correction.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Pending {
+    x: Vector4<f64>,
+    p: Matrix4<f64>,
+    grad: Vector4<f64>,
+    h: f64,
+    theta: f64,
+}
+
+/// EKF on `[psi, rho, w, c]` (see the module doc).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct MovingPivot {
+    cfg: MovingConfig,
+    x: Vector4<f64>,
+    p: Matrix4<f64>,
+    ready: bool,
+    /// First initialisation sample: pitch, range, variance, time.
+    first: Option<(f64, f64, f64, f64)>,
+    /// Time of the committed state, seconds.
+    t_s: f64,
+    /// Pitch of the last committed sample.
+    last_theta: f64,
+    /// The sample announced by `at_sample`: its time and acceleration.
+    next: (f64, Option<[f64; 2]>),
+    /// The acceleration at the committed state's time.
+    last_accel: Option<[f64; 2]>,
+    pending: Option<Pending>,
+    /// The carried fourth state (offset or bias) and its variance.
+    carried: (f64, f64),
+    /// The tracked point's world velocity between tracks.
+    vel: Velocity,
+}
+
+/// The tracked point's world velocity `[forward, up]` as known between tracks: integrated from
+/// the accelerometer when there is one (the vertical part leaks to zero: the ground is level on
+/// average), set from the last track's speed along its normal when a track ends.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Velocity {
+    v: [f64; 2],
+    sigma: [f64; 2],
+    t_s: Option<f64>,
+}
+
+/// Time constant of the vertical velocity's leak towards zero, seconds (well below the gait's
+/// 1.6-2.2 Hz, so a bob is integrated almost unchanged).
+const VERTICAL_LEAK_S: f64 = 1.0;
+/// Time constant over which a forward speed learned from a wall is forgotten, seconds.
+const FORWARD_MEMORY_S: f64 = 3.0;
+/// Uncertainty of a forward speed learned from a wall, m/s.
+const LEARNED_SPEED_SIGMA_M_S: f64 = 0.2;
+
+impl Velocity {
+    fn advance(&mut self, t_s: f64, accel: Option<[f64; 2]>, cfg: &MovingConfig) {
+        let dt = self.t_s.map_or(0.0, |t| (t_s - t).clamp(0.0, MAX_DT_S));
+        self.t_s = Some(t_s);
+        if let (Motion::Accel, Some(a)) = (cfg.motion, accel) {
+            self.v[0] += a[0] * dt;
+            self.v[1] += a[1] * dt;
+        }
+        self.v[1] *= libm::exp(-dt / VERTICAL_LEAK_S);
+        // A learned forward speed is forgotten: its uncertainty grows back to the prior's.
+        let k = libm::exp(-dt / FORWARD_MEMORY_S);
+        self.sigma[0] = cfg.speed_sigma_m_s - (cfg.speed_sigma_m_s - self.sigma[0]) * k;
+        self.sigma[1] = cfg.vertical_speed_sigma_m_s;
+    }
+
+    /// Speed along `n` with its standard deviation: `w = -n . v`.
+    fn along(&self, n: (f64, f64)) -> (f64, f64) {
+        let w = -(n.0 * self.v[0] + n.1 * self.v[1]);
+        let var = n.0 * n.0 * self.sigma[0] * self.sigma[0] + n.1 * n.1 * self.sigma[1] * self.sigma[1];
+        (w, libm::sqrt(var))
+    }
+
+    /// What a finished track said: speed `w` along normal `n` (mostly horizontal or vertical).
+    fn learn(&mut self, n: (f64, f64), w: f64) {
+        if libm::fabs(n.0) > 0.8 {
+            self.v[0] = -w / n.0;
+            self.sigma[0] = LEARNED_SPEED_SIGMA_M_S;
+        } else if libm::fabs(n.1) > 0.8 {
+            self.v[1] = -w / n.1;
+        }
+    }
+}
+
+/// Cosine of the beam's angle to the normal below which the surface counts as missed (87 deg).
+const MIN_COS: f64 = 0.05;
+/// Longest time step propagated at once, seconds (a longer gap restarts the track anyway).
+const MAX_DT_S: f64 = 0.5;
+
+impl MovingPivot {
+    /// A fresh model.
+    pub fn new(cfg: MovingConfig) -> Self {
+        let carried = match cfg.motion {
+            Motion::Gait => (cfg.offset_prior_m.0, cfg.offset_prior_m.1 * cfg.offset_prior_m.1),
+            Motion::Accel => (0.0, cfg.bias_sigma_m_s2 * cfg.bias_sigma_m_s2),
+        };
+        MovingPivot {
+            cfg,
+            x: Vector4::zeros(),
+            p: Matrix4::zeros(),
+            ready: false,
+            first: None,
+            t_s: 0.0,
+            last_theta: 0.0,
+            next: (0.0, None),
+            last_accel: None,
+            pending: None,
+            carried,
+            vel: Velocity {
+                v: [0.0; 2],
+                sigma: [cfg.speed_sigma_m_s, cfg.vertical_speed_sigma_m_s],
+                t_s: None,
+            },
+        }
+    }
+
+    /// The state `[psi, rho, w, c]` (for diagnostics).
+    pub fn state(&self) -> [f64; 4] {
+        [self.x[0], self.x[1], self.x[2], self.x[3]]
+    }
+
+    /// The estimated forward offset of the sensor from the wrist ([`Motion::Gait`]), metres.
+    pub fn offset_forward_m(&self) -> f64 {
+        if self.ready { self.x[3] } else { self.carried.0 }
+    }
+
+    /// The offset `a` the observation subtracts.
+    fn offset(&self, x: &Vector4<f64>) -> f64 {
+        match self.cfg.motion {
+            Motion::Gait => x[3],
+            Motion::Accel => 0.0,
+        }
+    }
+
+    /// The committed state propagated to the announced sample's time.
+    fn propagate(&self, theta: f64) -> (Vector4<f64>, Matrix4<f64>) {
+        let (t, accel) = self.next;
+        let dt = (t - self.t_s).clamp(0.0, MAX_DT_S);
+        let (mut x, mut p) = (self.x, self.p);
+        let (s, c) = (libm::sin(x[0]), libm::cos(x[0]));
+        let mut f = Matrix4::identity();
+        f[(1, 2)] = dt;
+        let density = match (self.cfg.motion, accel) {
+            (Motion::Accel, Some(a1)) => {
+                // Input: minus the acceleration along the normal, plus the bias state, taken as
+                // linear between the two samples (exact for a linear change).
+                let a0 = self.last_accel.unwrap_or(a1);
+                let along = |a: [f64; 2]| (-(c * a[0] + s * a[1]), s * a[0] - c * a[1]);
+                let ((u0, d0), (u1, d1)) = (along(a0), along(a1));
+                let (beta, dt2) = (x[3], dt * dt);
+                x[1] += x[2] * dt + dt2 * (u0 / 3.0 + u1 / 6.0) + 0.5 * dt2 * beta;
+                x[2] += dt * (0.5 * (u0 + u1) + beta);
+                f[(1, 0)] = dt2 * (d0 / 3.0 + d1 / 6.0);
+                f[(2, 0)] = dt * 0.5 * (d0 + d1);
+                f[(1, 3)] = 0.5 * dt * dt;
+                f[(2, 3)] = dt;
+                self.cfg.accel_density_m2_s3
+            }
+            (Motion::Accel, None) => {
+                x[1] += x[2] * dt;
+                self.cfg.gait_density_m2_s3
+            }
+            (Motion::Gait, _) => {
+                x[1] += x[2] * dt;
+                self.cfg.accel_density_m2_s3
+            }
+        };
+        p = f * p * f.transpose();
+        // White acceleration along the normal (continuous-time, integrated over dt).
+        let q = density;
+        p[(1, 1)] += q * dt * dt * dt / 3.0;
+        p[(1, 2)] += q * dt * dt / 2.0;
+        p[(2, 1)] += q * dt * dt / 2.0;
+        p[(2, 2)] += q * dt;
+        p[(0, 0)] += self.cfg.plane_noise * self.cfg.plane_noise * (theta - self.last_theta).abs();
+        (x, p)
+    }
+
+    /// Predicted range, its gradient in the state, and its derivative in pitch.
+    fn observe(&self, x: &Vector4<f64>, theta: f64) -> Option<(f64, Vector4<f64>, f64)> {
+        let d = theta - x[0];
+        let (s, c) = (libm::sin(d), libm::cos(d));
+        if c < MIN_COS || !(x[1] > 0.0) {
+            return None;
+        }
+        let sec = 1.0 / c;
+        let h = x[1] * sec - self.offset(x);
+        if !(h > 0.0) {
+            return None;
+        }
+        let dh_dtheta = x[1] * s * sec * sec;
+        let dc = if self.cfg.motion == Motion::Gait { -1.0 } else { 0.0 };
+        Some((h, Vector4::new(-dh_dtheta, sec, 0.0, dc), dh_dtheta))
+    }
+
+    /// Start a track from two samples: the line through their points, with the motion between
+    /// them counted as extra noise on the first.
+    fn start(&mut self, first: (f64, f64, f64, f64), theta: f64, z_m: f64, r_m2: f64) -> bool {
+        let (t1, z1, r1, time1) = first;
+        if libm::fabs(theta - t1) < 1e-6 {
+            return false;
+        }
+        let a = self.carried.0 * if self.cfg.motion == Motion::Gait { 1.0 } else { 0.0 };
+        let dt = (self.next.0 - time1).clamp(0.0, MAX_DT_S);
+        // The first point, seen from where the tracked point is at the second sample.
+        let shift = (-self.vel.v[0] * dt, -self.vel.v[1] * dt);
+        let solve = |z1: f64, z2: f64| -> Option<(f64, f64)> {
+            let p1 = ((z1 + a) * libm::cos(t1) + shift.0, (z1 + a) * libm::sin(t1) + shift.1);
+            let p2 = ((z2 + a) * libm::cos(theta), (z2 + a) * libm::sin(theta));
+            let (dx, dy) = (p2.0 - p1.0, p2.1 - p1.1);
+            let len = libm::sqrt(dx * dx + dy * dy);
+            if len < 1e-9 {
+                return None;
+            }
+            let (mut nx, mut ny) = (-dy / len, dx / len);
+            if nx * libm::cos(theta) + ny * libm::sin(theta) < 0.0 {
+                (nx, ny) = (-nx, -ny);
+            }
+            let rho = nx * p2.0 + ny * p2.1;
+            (rho > 0.0).then(|| (libm::atan2(ny, nx), rho))
+        };
+        let Some((psi, rho)) = solve(z1, z_m) else { return false };
+        // Finite-difference Jacobian of (psi, rho) in (z1, z2).
+        let e = 1e-6;
+        let (Some(a1), Some(a2)) = (solve(z1 + e, z_m), solve(z1, z_m + e)) else { return false };
+        let wrap = |d: f64| libm::atan2(libm::sin(d), libm::cos(d));
+        let j1 = (wrap(a1.0 - psi) / e, (a1.1 - rho) / e);
+        let j2 = (wrap(a2.0 - psi) / e, (a2.1 - rho) / e);
+        let (w0, sw) = self.vel.along((libm::cos(psi), libm::sin(psi)));
+        let r1 = r1 + 4.0 * (sw * dt) * (sw * dt);
+        let mut p = Matrix4::zeros();
+        p[(0, 0)] = j1.0 * j1.0 * r1 + j2.0 * j2.0 * r_m2;
+        p[(0, 1)] = j1.0 * j1.1 * r1 + j2.0 * j2.1 * r_m2;
+        p[(1, 0)] = p[(0, 1)];
+        p[(1, 1)] = j1.1 * j1.1 * r1 + j2.1 * j2.1 * r_m2;
+        p[(2, 2)] = sw * sw;
+        p[(3, 3)] = self.carried.1;
+        // The offset's uncertainty moves the points along their beams: correlate it with rho.
+        if self.cfg.motion == Motion::Gait {
+            let drho = libm::cos(theta - psi); // both points move by da along their beams
+            p[(1, 3)] = drho * self.carried.1;
+            p[(3, 1)] = p[(1, 3)];
+            p[(1, 1)] += drho * drho * self.carried.1;
+        }
+        if !p.iter().all(|v| v.is_finite()) {
+            return false;
+        }
+        self.x = Vector4::new(psi, rho, w0, self.carried.0);
+        self.p = p;
+        self.t_s = self.next.0;
+        self.last_accel = self.next.1;
+        self.last_theta = theta;
+        self.ready = true;
+        true
+    }
+}
+
+impl PlaneModel for MovingPivot {
+    fn reset(&mut self) {
+        if self.ready {
+            self.vel.learn((libm::cos(self.x[0]), libm::sin(self.x[0])), self.x[2]);
+            // Carry the offset (a property of the hand, not of the surface); a bias along the
+            // old normal says little about the next one.
+            self.carried = match self.cfg.motion {
+                Motion::Gait => {
+                    let floor = 0.02 * 0.02; // never fully certain: grips change
+                    (self.x[3].clamp(0.0, 0.4), self.p[(3, 3)].max(floor))
+                }
+                Motion::Accel => (0.0, self.cfg.bias_sigma_m_s2 * self.cfg.bias_sigma_m_s2),
+            };
+        }
+        self.first = None;
+        self.ready = false;
+        self.pending = None;
+    }
+
+    fn ready(&self) -> bool {
+        self.ready
+    }
+
+    fn init(&mut self, pitch_rad: Option<f64>, z_m: f64, r_m2: f64) {
+        let Some(theta) = pitch_rad else { return };
+        let here = (theta, z_m, r_m2, self.next.0);
+        let started = self.first.is_some_and(|first| self.start(first, theta, z_m, r_m2));
+        self.first = if started { None } else { Some(here) };
+    }
+
+    fn predict(&mut self, pitch_rad: Option<f64>) -> Option<Prediction> {
+        let theta = pitch_rad?;
+        let (x, p) = self.propagate(theta);
+        let (h, grad, dtheta) = self.observe(&x, theta)?;
+        let var = (grad.transpose() * p * grad)[0]
+            + dtheta * dtheta * self.cfg.pitch_sigma_rad * self.cfg.pitch_sigma_rad;
+        self.pending = Some(Pending { x, p, grad, h, theta });
+        Some(Prediction { range_m: h, variance_m2: var })
+    }
+
+    fn correct(&mut self, z_m: f64, r_m2: f64) -> f64 {
+        let Some(Pending { x, p, grad, h, theta }) = self.pending.take() else { return z_m };
+        let ph = p * grad;
+        let s = grad.dot(&ph) + r_m2;
+        let k = ph / s;
+        self.x = x + k * (z_m - h);
+        let p = p - k * ph.transpose();
+        self.p = 0.5 * (p + p.transpose());
+        self.t_s = self.next.0;
+        self.last_accel = self.next.1;
+        self.last_theta = theta;
+        self.observe(&self.x, theta).map_or(z_m, |o| o.0)
+    }
+
+    fn coast(&mut self) {
+        // The time advanced without a reading: keep the propagated state.
+        if let Some(pd) = self.pending.take() {
+            self.x = pd.x;
+            self.p = pd.p;
+            self.t_s = self.next.0;
+            self.last_accel = self.next.1;
+        }
+    }
+
+    fn at_sample(&mut self, _index: u64, t_s: f64, accel_m_s2: Option<[f64; 2]>) {
+        if self.vel.t_s != Some(t_s) {
+            self.vel.advance(t_s, accel_m_s2, &self.cfg);
+        }
+        self.next = (t_s, accel_m_s2);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn cfg(motion: Motion) -> MovingConfig {
+        MovingConfig {
+            motion,
+            accel_density_m2_s3: 0.01,
+            gait_density_m2_s3: 1.0,
+            plane_noise: 0.0,
+            pitch_sigma_rad: 0.0,
+            speed_sigma_m_s: 0.5,
+            vertical_speed_sigma_m_s: 0.1,
+            offset_prior_m: (0.1, 0.05),
+            bias_sigma_m_s2: 0.05,
+        }
+    }
+
+    /// Range from a sensor `a` ahead of a wrist at height `h` (above the floor) to the floor.
+    fn floor_range(h: f64, a: f64, theta: f64) -> f64 {
+        -h / theta.sin() - a
+    }
+
+    #[test]
+    fn follows_a_bobbing_floor_with_the_acceleration() {
+        let mut m = MovingPivot::new(cfg(Motion::Accel));
+        let w = std::f64::consts::TAU * 1.9;
+        let (amp, rate) = (0.03, 30.0);
+        let mut worst: f64 = 0.0;
+        for i in 0..40 {
+            let t = i as f64 / rate;
+            let theta = -1.2 + 0.6 * t;
+            // Starting at the top of the bob: still, as the velocity observer assumes.
+            let h = 1.0 + amp * (w * t).cos();
+            let acc = [0.0, -amp * w * w * (w * t).cos()];
+            let z = floor_range(h, 0.0, theta);
+            m.at_sample(i, t, Some(acc));
+            if !m.ready() {
+                m.init(Some(theta), z, 1e-6);
+                continue;
+            }
+            let Some(p) = m.predict(Some(theta)) else { panic!("{i} {:?}", m.x) };
+            if i > 10 {
+                worst = worst.max((p.range_m - z).abs());
+            }
+            m.correct(z, 1e-6);
+        }
+        assert!(worst < 2e-3, "{worst}");
+    }
+
+    #[test]
+    fn learns_the_wrist_offset_from_pitch_alone() {
+        let mut c = cfg(Motion::Gait);
+        c.accel_density_m2_s3 = 1e-6;
+        let mut m = MovingPivot::new(c);
+        let a = 0.15;
+        for i in 0..60 {
+            let t = i as f64 / 30.0;
+            let theta = -1.3 + 0.5 * t;
+            let z = floor_range(1.0, a, theta);
+            m.at_sample(i, t, None);
+            if !m.ready() {
+                m.init(Some(theta), z, 1e-8);
+                continue;
+            }
+            m.predict(Some(theta)).unwrap();
+            m.correct(z, 1e-8);
+        }
+        // From the 0.10 m prior most of the way to the truth (a still wrist's slow drift along
+        // the normal is confounded with the offset over one short sweep).
+        let learned = m.offset_forward_m();
+        assert!((learned - a).abs() < 0.025, "{learned}");
+        // The offset is carried into the next track.
+        m.reset();
+        assert!((m.offset_forward_m() - learned).abs() < 1e-12);
+    }
+
+    #[test]
+    fn gradient_matches_finite_differences() {
+        let m = MovingPivot::new(cfg(Motion::Gait));
+        let x = Vector4::new(-1.4, 0.9, 0.1, 0.12);
+        let th = -0.7;
+        let (h0, g, dth) = m.observe(&x, th).unwrap();
+        for i in 0..4 {
+            let mut xp = x;
+            xp[i] += 1e-7;
+            let d = (m.observe(&xp, th).unwrap().0 - h0) / 1e-7;
+            assert!((d - g[i]).abs() < 1e-4 * (1.0 + d.abs()), "{i}: {d} vs {}", g[i]);
+        }
+        let d = (m.observe(&x, th + 1e-7).unwrap().0 - h0) / 1e-7;
+        assert!((d - dth).abs() < 1e-4 * (1.0 + d.abs()));
+    }
+}
