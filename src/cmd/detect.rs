@@ -14,7 +14,7 @@ use crate::args::SensorArgs;
 #[derive(Clone, Copy, Debug, ValueEnum)]
 pub enum ModelArg {
     /// `pitch-accel` when the input has `pitch_rad` and the acceleration columns,
-    /// `pitch-gait` with `pitch_rad` alone, else `range-only`.
+    /// `known-angle` with `pitch_rad` alone, else `range-only`.
     Auto,
     /// The paper's filter (Eq 9-11).
     GammaFree,
@@ -112,7 +112,7 @@ pub fn run(a: DetectArgs) -> Result<()> {
     }
     let model = match a.model {
         ModelArg::Auto if read.has_pitch && read.has_accel => ModelKind::PitchAccel,
-        ModelArg::Auto if read.has_pitch => ModelKind::PitchGait,
+        ModelArg::Auto if read.has_pitch => ModelKind::KnownAngle,
         ModelArg::Auto => ModelKind::RangeOnly,
         ModelArg::GammaFree => ModelKind::GammaFree,
         ModelArg::KnownAngle => ModelKind::KnownAngle,

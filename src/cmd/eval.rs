@@ -8,14 +8,18 @@ use serde::Serialize;
 use vcane_core::track::tuned;
 use vcane_eval::detectors::{DetectorSpec, ModelChoice, standard_detectors};
 use vcane_eval::plot::{Chart, Series, Style, render_svg};
-use vcane_eval::suite::{HandClass, RunResult, SensorClass, Summary, evaluate, suite, summarise};
+use vcane_eval::suite::{HandClass, RunResult, SensorClass, Split, Summary, evaluate, suite, summarise};
 
 use crate::args::parse_list;
 
 /// Run the feature-detection suite: built-in scenes x trajectories (up, up-down) x angular
-/// speeds x sensors (camera at 15, 30 and 50 Hz, lidar at 100 Hz) x seeds, for a real hand (sensor
-/// 8-18 cm ahead of the wrist, tremor, +-20% speed, gyro drift, 0.4% spurious returns, 1%
-/// dropouts) and the paper's lab conditions; every detector is scored against the truth.
+/// speeds x sensors (camera at 15, 30 and 50 Hz, lidar at 100 Hz) x seeds, for a standing real
+/// hand (sensor 8-18 cm ahead of the wrist, tremor, +-20% speed, gyro drift, 0.4% spurious
+/// returns, 1% dropouts), the paper's lab conditions, and a walking person (the hand's motion
+/// from the real hand-imu traces, or from the parametric gait; cameras at 15 and 30 Hz and the
+/// lidar, 20 and 45 deg/s); every detector, with one setting for every hand, is scored against
+/// the truth. The held-out split (the default, and the README's figures) uses other seeds, other
+/// traces and wider ranges of conditions than the tuning split.
 ///
 /// Prints the tables; writes `results.json` (every run), `summary.md` and
 /// `recall_vs_speed.svg` into `--out`.
@@ -33,10 +37,16 @@ pub struct EvalArgs {
     /// Only these detectors (comma-separated names; see the table).
     #[arg(long, value_name = "NAMES")]
     detectors: Option<String>,
-    /// The range-only detector's turn jerk for the real hand (how freely the hand's speed may
-    /// change; see `vcane detect --help`) [default: the tuned 0.1].
+    /// The range-only detector's turn jerk (how freely the hand's speed may change; see
+    /// `vcane detect --help`) [default: the tuned 0.1].
     #[arg(long, value_name = "J")]
     turn_jerk: Option<f64>,
+    /// Which split: `held-out` (reported) or `tune`.
+    #[arg(long, default_value = "held-out", value_name = "SPLIT")]
+    split: String,
+    /// Only these hands (comma-separated: real, paper, walk-trace, walk-gait).
+    #[arg(long, value_name = "HANDS")]
+    hands: Option<String>,
 }
 
 #[derive(Serialize)]
@@ -63,14 +73,57 @@ pub fn run(a: EvalArgs) -> Result<()> {
             bail!("--turn-jerk {j} must be between 0 and {}", tuned::TURN_JERK_MAX);
         }
         for d in &mut dets {
-            if let DetectorSpec::Tracker { model: ModelChoice::RangeOnly, turn_jerk, .. } = &mut d.real {
+            if let DetectorSpec::Tracker { model: ModelChoice::RangeOnly, turn_jerk, .. } = &mut d.spec {
                 *turn_jerk = j;
             }
         }
     }
+    let split = match a.split.as_str() {
+        "held-out" => Split::HeldOut,
+        "tune" => Split::Tune,
+        other => bail!("--split {other:?}: use held-out or tune"),
+    };
+    let mut hands = HandClass::ALL.to_vec();
+    if let Some(list) = &a.hands {
+        let want: Vec<&str> = list.split(',').map(str::trim).collect();
+        for w in &want {
+            if !["real", "paper", "walk-trace", "walk-gait"].contains(w) {
+                bail!("--hands {list}: unknown hand {w:?} (use real, paper, walk-trace, walk-gait)");
+            }
+        }
+        hands.retain(|h| {
+            want.contains(&match h {
+                HandClass::Real => "real",
+                HandClass::Paper => "paper",
+                HandClass::WalkTrace => "walk-trace",
+                HandClass::WalkGait => "walk-gait",
+            })
+        });
+    }
+    if hands.contains(&HandClass::WalkTrace)
+        && vcane_eval::suite::traces().map_err(anyhow::Error::msg)?.is_none()
+    {
+        if std::env::var("CI").as_deref() == Ok("true") {
+            bail!("the hand-imu traces (../shared/data/hand-imu) are absent under CI=true");
+        }
+        eprintln!(
+            "warning: the hand-imu traces (../shared/data/hand-imu) are absent: no walking-trace sweeps"
+        );
+        hands.retain(|h| *h != HandClass::WalkTrace);
+    }
     let names: Vec<&str> = dets.iter().map(|d| d.name).collect();
-    let mut runs = suite(HandClass::Real, &omegas, &SensorClass::ALL, a.seeds);
-    runs.extend(suite(HandClass::Paper, &[7.0], &[SensorClass::Camera15], a.seeds * 3));
+    let walking_sensors = [SensorClass::Camera15, SensorClass::Camera30, SensorClass::Lidar100];
+    let walking_omegas: Vec<f64> = omegas.iter().copied().filter(|w| (20.0..=45.0).contains(w)).collect();
+    let mut runs = Vec::new();
+    for &h in &hands {
+        runs.extend(match h {
+            HandClass::Real => suite(h, split, &omegas, &SensorClass::ALL, a.seeds),
+            HandClass::Paper => suite(h, split, &[7.0], &[SensorClass::Camera15], a.seeds * 3),
+            HandClass::WalkTrace | HandClass::WalkGait => {
+                suite(h, split, &walking_omegas, &walking_sensors, a.seeds)
+            }
+        });
+    }
     eprintln!("vcane eval: {} sweeps x {} detectors", runs.len(), dets.len());
     let t = std::time::Instant::now();
     let results = evaluate(&runs, &dets).map_err(anyhow::Error::msg)?;
@@ -83,7 +136,7 @@ pub fn run(a: EvalArgs) -> Result<()> {
     std::fs::create_dir_all(&a.out).with_context(|| format!("cannot create {}", a.out.display()))?;
     let mut summary = Vec::new();
     for d in &names {
-        for h in [HandClass::Real, HandClass::Paper] {
+        for &h in &hands {
             let s = summarise(results.iter().filter(|r| r.detector == *d && r.run.hand == h));
             summary.push((d.to_string(), h.name().to_string(), s));
         }

@@ -2,7 +2,7 @@
 //! `cargo run --release -p vcane-eval --example diag -- SCENE SENSOR OMEGA HAND SEEDS`.
 use vcane_eval::detectors::{DecisionRuleChoice as R, DetectorSpec, ModelChoice as M, run_detector};
 use vcane_eval::score::score;
-use vcane_eval::suite::{HandClass, SensorClass, suite};
+use vcane_eval::suite::{HandClass, SensorClass, Split, suite};
 
 fn main() {
     let a: Vec<String> = std::env::args().collect();
@@ -13,26 +13,33 @@ fn main() {
         _ => SensorClass::Camera15,
     };
     let omega: f64 = a.get(3).and_then(|s| s.parse().ok()).unwrap_or(20.0);
-    let hand = if a.get(4).map(String::as_str) == Some("paper") { HandClass::Paper } else { HandClass::Real };
+    let hand = match a.get(4).map(String::as_str) {
+        Some("paper") => HandClass::Paper,
+        Some("walk-trace") => HandClass::WalkTrace,
+        Some("walk-gait") => HandClass::WalkGait,
+        _ => HandClass::Real,
+    };
     let seeds: u64 = a.get(5).and_then(|s| s.parse().ok()).unwrap_or(2);
     let model = match std::env::var("DET").as_deref() {
         Ok("ro") => M::RangeOnly,
         Ok("gf") => M::GammaFree,
+        Ok("pg") => M::PitchGait,
+        Ok("pa") => M::PitchAccel,
         _ => M::KnownAngle,
     };
     let pn: f64 = std::env::var("PN").ok().and_then(|s| s.parse().ok()).unwrap_or(0.002);
     let spec = DetectorSpec::Tracker {
         model,
         rule: R::Confirm,
-        gate: 0.999,
+        gate: std::env::var("GATE").ok().and_then(|s| s.parse().ok()).unwrap_or(0.985),
         process_noise: pn,
         turn_jerk: std::env::var("JERK")
             .ok()
             .and_then(|s| s.parse().ok())
             .unwrap_or(vcane_core::track::tuned::RANGE_ONLY_TURN_JERK),
-        offset_forward_m: hand.nominal_offset_m(),
+        offset_forward_m: vcane_eval::detectors::NOMINAL_OFFSET_M,
     };
-    for run in suite(hand, &[omega], &[sensor], seeds) {
+    for run in suite(hand, Split::Tune, &[omega], &[sensor], seeds) {
         if scene != "all" && run.scene != scene {
             continue;
         }

@@ -16,6 +16,10 @@ pub enum ModelChoice {
     KnownAngle,
     /// Range only, with angle, rate and tremor modelled.
     RangeOnly,
+    /// Pitch and acceleration over a moving pivot.
+    PitchAccel,
+    /// Pitch only over a moving pivot (gait dynamics, offset learned online).
+    PitchGait,
 }
 
 /// A detector configuration.
@@ -70,6 +74,8 @@ impl From<ModelChoice> for ModelKind {
             ModelChoice::GammaFree => ModelKind::GammaFree,
             ModelChoice::KnownAngle => ModelKind::KnownAngle,
             ModelChoice::RangeOnly => ModelKind::RangeOnly,
+            ModelChoice::PitchAccel => ModelKind::PitchAccel,
+            ModelChoice::PitchGait => ModelKind::PitchGait,
         }
     }
 }
@@ -89,11 +95,16 @@ pub fn run_detector(spec: &DetectorSpec, samples: &[RangeSample], noise: Observa
                 noise,
                 pitch_sigma_rad: tuned::PITCH_SIGMA_RAD,
             });
-            let strip = model != ModelChoice::KnownAngle;
+            let kind = ModelKind::from(model);
+            let (pitch, accel) = (kind.needs_pitch(), kind == ModelKind::PitchAccel);
             samples
                 .iter()
                 .filter_map(|s| {
-                    let s = if strip { RangeSample { pitch_rad: None, ..*s } } else { *s };
+                    let s = RangeSample {
+                        pitch_rad: s.pitch_rad.filter(|_| pitch),
+                        accel_m_s2: s.accel_m_s2.filter(|_| accel),
+                        ..*s
+                    };
                     t.push(&s).feature
                 })
                 .collect()
@@ -136,65 +147,47 @@ pub fn second_difference(samples: &[RangeSample], noise: ObservationNoise, k: f6
     out
 }
 
-use crate::suite::{HandClass, NamedDetector};
+use crate::suite::NamedDetector;
 
-/// The detectors `vcane eval` compares, baselines first.
+/// The sensor's offset ahead of the wrist a detector assumes (the middle of a hand-held
+/// device's 8-18 cm; the moving-pivot models only start from it and learn the real one).
+pub const NOMINAL_OFFSET_M: f64 = 0.13;
+
+/// A tracker spec with the shared defaults.
+fn tracker(model: ModelChoice, rule: DecisionRuleChoice, gate: f64, process_noise: f64) -> DetectorSpec {
+    let offset_forward_m = if model == ModelChoice::GammaFree && rule == DecisionRuleChoice::FirstFailure {
+        0.0 // the paper's filter as published: a pivot about the sensor
+    } else {
+        NOMINAL_OFFSET_M
+    };
+    DetectorSpec::Tracker {
+        model,
+        rule,
+        gate,
+        process_noise,
+        turn_jerk: tuned::RANGE_ONLY_TURN_JERK,
+        offset_forward_m,
+    }
+}
+
+/// The detectors `vcane eval` compares, baselines first; one setting each for every hand.
 pub fn standard_detectors() -> Vec<NamedDetector> {
+    use DecisionRuleChoice::{Confirm, FirstFailure};
     vec![
-        NamedDetector::new("second-difference", |_| DetectorSpec::SecondDifference { k: 4.0 }),
-        NamedDetector::new("paper", |_| DetectorSpec::Tracker {
-            model: ModelChoice::GammaFree,
-            rule: DecisionRuleChoice::FirstFailure,
-            gate: 0.99,
-            process_noise: 0.0,
-            turn_jerk: 0.0,
-            offset_forward_m: 0.0,
-        }),
-        NamedDetector::new("paper+process-noise", |_| DetectorSpec::Tracker {
-            model: ModelChoice::GammaFree,
-            rule: DecisionRuleChoice::FirstFailure,
-            gate: 0.99,
-            process_noise: 0.3,
-            turn_jerk: 0.0,
-            offset_forward_m: 0.0,
-        }),
-        NamedDetector::new("gamma-free+confirm", |h| DetectorSpec::Tracker {
-            model: ModelChoice::GammaFree,
-            rule: DecisionRuleChoice::Confirm,
-            gate: 0.999,
-            process_noise: 0.3,
-            turn_jerk: 0.0,
-            offset_forward_m: h.nominal_offset_m(),
-        }),
-        NamedDetector::new("range-only", |h| DetectorSpec::Tracker {
-            model: ModelChoice::RangeOnly,
-            rule: DecisionRuleChoice::Confirm,
-            gate: 0.999,
-            process_noise: match h {
-                HandClass::Real => 0.3f64.to_radians(),
-                HandClass::Paper => 0.02f64.to_radians(),
-            },
-            turn_jerk: match h {
-                HandClass::Real => tuned::RANGE_ONLY_TURN_JERK,
-                HandClass::Paper => tuned::RANGE_ONLY_TURN_JERK_STEADY,
-            },
-            offset_forward_m: h.nominal_offset_m(),
-        }),
-        NamedDetector::new("known-angle, paper rule", |h| DetectorSpec::Tracker {
-            model: ModelChoice::KnownAngle,
-            rule: DecisionRuleChoice::FirstFailure,
-            gate: 0.99,
-            process_noise: 0.0,
-            turn_jerk: 0.0,
-            offset_forward_m: h.nominal_offset_m(),
-        }),
-        NamedDetector::new("known-angle+confirm", |h| DetectorSpec::Tracker {
-            model: ModelChoice::KnownAngle,
-            rule: DecisionRuleChoice::Confirm,
-            gate: 0.985,
-            process_noise: 0.002,
-            turn_jerk: 0.0,
-            offset_forward_m: h.nominal_offset_m(),
-        }),
+        NamedDetector::new("second-difference", DetectorSpec::SecondDifference { k: 4.0 }),
+        NamedDetector::new("paper", tracker(ModelChoice::GammaFree, FirstFailure, 0.99, 0.0)),
+        NamedDetector::new(
+            "range-only",
+            tracker(ModelChoice::RangeOnly, Confirm, 0.999, 0.3f64.to_radians()),
+        ),
+        NamedDetector::new(
+            "known-angle+confirm",
+            tracker(ModelChoice::KnownAngle, Confirm, 0.985, tuned::PLANE_NOISE),
+        ),
+        NamedDetector::new("pitch-gait", tracker(ModelChoice::PitchGait, Confirm, 0.985, tuned::PLANE_NOISE)),
+        NamedDetector::new(
+            "pitch-accel",
+            tracker(ModelChoice::PitchAccel, Confirm, 0.985, tuned::PLANE_NOISE),
+        ),
     ]
 }

@@ -4,11 +4,13 @@
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::Serialize;
+use std::sync::{Arc, OnceLock};
 use vcane_core::Sensor;
 use vcane_core::track::ObservationNoise;
+
 use vcane_sim::{
-    Hand, Motion, MotionConfig, NoiseConfig, PitchNoise, Profile, RangeNoise, SamplingConfig, Trajectory,
-    library, simulate,
+    AccelNoise, Gait, GaitParams, GaitTrace, Hand, ImuPart, Motion, MotionConfig, NoiseConfig, PitchNoise,
+    Profile, RangeNoise, SamplingConfig, Trajectory, library, simulate,
 };
 
 use crate::detectors::{DetectorSpec, run_detector};
@@ -77,31 +79,91 @@ impl SensorClass {
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum HandClass {
-    /// A real hand: sensor 8-18 cm ahead of the wrist, tremor of 0.2-0.4 deg RMS at 8-12 Hz,
-    /// +-20 % speed variation, gyro drift, 0.4 % spurious returns and 1 % dropouts.
+    /// A real hand, standing: sensor 8-18 cm ahead of the wrist, tremor of 0.2-0.4 deg RMS at
+    /// 8-12 Hz, +-20 % speed variation, gyro drift, 0.4 % spurious returns and 1 % dropouts.
     Real,
     /// The paper's lab conditions: steady pivot, sensor within 3 cm of the pivot at 50 cm
     /// height, the same spurious returns and dropouts.
     Paper,
+    /// A walking person, the hand's motion from a real hand-imu trace (bob, surge, pitch wobble),
+    /// forward progression at 0.5-1.5 m/s, tremor as measured (a few hundredths of a degree).
+    WalkTrace,
+    /// A walking person, the hand's motion from the parametric gait (step 1.6-2.2 Hz, bob
+    /// 0-4 cm peak, pitch wobble 0-4 deg RMS).
+    WalkGait,
 }
 
 impl HandClass {
-    /// The pivot offset a detector is configured with for this hand (the real one is not known
-    /// exactly: it is drawn from 8-18 cm).
-    pub fn nominal_offset_m(self) -> f64 {
-        match self {
-            HandClass::Real => 0.13,
-            HandClass::Paper => 0.015,
-        }
-    }
+    /// All of them.
+    pub const ALL: [HandClass; 4] =
+        [HandClass::Real, HandClass::Paper, HandClass::WalkTrace, HandClass::WalkGait];
 
     /// Name for tables.
     pub fn name(self) -> &'static str {
         match self {
             HandClass::Real => "real-hand",
             HandClass::Paper => "paper",
+            HandClass::WalkTrace => "walking (traces)",
+            HandClass::WalkGait => "walking (gait model)",
         }
     }
+
+    /// Whether the hand walks.
+    pub fn walks(self) -> bool {
+        matches!(self, HandClass::WalkTrace | HandClass::WalkGait)
+    }
+}
+
+/// Which part of the data a run belongs to: the tuning set, or the held-out set (other seeds,
+/// other traces, conditions drawn from wider ranges). The README's figures are held-out ones.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Split {
+    /// Tuned on.
+    Tune,
+    /// Reported.
+    HeldOut,
+}
+
+impl Split {
+    /// Whether trace `i` (of the folder's sorted list) is held out: every third one (4 of 12).
+    pub fn holds_trace(self, i: usize) -> bool {
+        (i % 3 == 2) == (self == Split::HeldOut)
+    }
+
+    /// A range drawn for this split: the tuning set draws from `tune`, the held-out set from the
+    /// wider `held_out`.
+    fn range(self, tune: (f64, f64), held_out: (f64, f64)) -> (f64, f64) {
+        if self == Split::Tune { tune } else { held_out }
+    }
+}
+
+/// Where the real walking traces are: `$VCANE_DATA/hand-imu`, else `../shared/data/hand-imu`
+/// from the working folder or from the workspace.
+pub fn hand_imu_dir() -> Option<std::path::PathBuf> {
+    let mut candidates = Vec::new();
+    if let Ok(d) = std::env::var("VCANE_DATA") {
+        candidates.push(std::path::PathBuf::from(d).join("hand-imu"));
+    }
+    candidates.push(std::path::PathBuf::from("../shared/data/hand-imu"));
+    candidates
+        .push(std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/data/hand-imu"));
+    candidates.into_iter().find(|p| p.is_dir())
+}
+
+/// The real traces, loaded once (`None` when the folder is absent).
+pub fn traces() -> Result<Option<&'static [Arc<GaitTrace>]>, String> {
+    static TRACES: OnceLock<Result<Option<Vec<Arc<GaitTrace>>>, String>> = OnceLock::new();
+    TRACES
+        .get_or_init(|| match hand_imu_dir() {
+            None => Ok(None),
+            Some(d) => GaitTrace::load_folder(&d)
+                .map(|v| Some(v.into_iter().map(Arc::new).collect()))
+                .map_err(|e| e.to_string()),
+        })
+        .as_ref()
+        .map(|o| o.as_deref())
+        .map_err(Clone::clone)
 }
 
 /// Scenes with hazards (and the ramp, whose gentle creases are neutral).
@@ -121,8 +183,14 @@ pub struct RunSpec {
     pub sensor: SensorClass,
     /// Hand.
     pub hand: HandClass,
+    /// Tuning or held-out set.
+    pub split: Split,
     /// Seed.
     pub seed: u64,
+    /// Walking hands: scale the gait's vertical bob to this peak amplitude, metres (the
+    /// robustness curve); `None` draws it.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub bob_peak_m: Option<f64>,
 }
 
 /// What a run's draw of the hand turned out to be.
@@ -132,17 +200,47 @@ pub struct Drawn {
     pub offset_forward_m: f64,
     /// Tremor RMS, degrees.
     pub tremor_deg: f64,
+    /// Walking speed, m/s.
+    pub walk_m_s: f64,
+    /// The trace driving the hand, if any.
+    pub trace: Option<String>,
+}
+
+fn draw(rng: &mut ChaCha8Rng, (lo, hi): (f64, f64)) -> f64 {
+    lo + (hi - lo) * rng.random::<f64>()
+}
+
+/// A realistic IMU: one of the parts, its residual gyro bias, scale error, lag and accelerometer.
+fn imu(rng: &mut ChaCha8Rng, split: Split) -> (PitchNoise, AccelNoise) {
+    let part = ImuPart::ALL[rng.random_range(0..ImuPart::ALL.len())];
+    let sign = |rng: &mut ChaCha8Rng| if rng.random::<bool>() { 1.0 } else { -1.0 };
+    let bias = split.range((0.0, 0.2), (0.0, 0.3));
+    let pitch = PitchNoise {
+        bias_rad_s: sign(rng) * draw(rng, bias).to_radians(),
+        sigma_rad: 0.02f64.to_radians(),
+        arw_rad_s_rt_hz: part.gyro_density_rad_s_rt_hz(),
+        scale_error: sign(rng) * draw(rng, split.range((0.0, 0.007), (0.0, 0.01))),
+        lag_s: draw(rng, split.range((0.0, 0.007), (0.0, 0.01))),
+    };
+    let b = split.range((0.0, 0.04), (0.0, 0.05));
+    let accel =
+        AccelNoise { sigma_m_s2: 0.05, bias_m_s2: [sign(rng) * draw(rng, b), sign(rng) * draw(rng, b)] };
+    (pitch, accel)
 }
 
 impl RunSpec {
     /// Simulate the run.
     pub fn simulate(&self) -> Result<(Profile, Drawn), String> {
-        let scene = library::builtin(self.scene).map_err(|e| e.to_string())?;
+        let mut scene = library::builtin(self.scene).map_err(|e| e.to_string())?;
         let d = scene.device;
         let mut rng = ChaCha8Rng::seed_from_u64(self.seed.wrapping_mul(0x9e37_79b9_7f4a_7c15) ^ 0x5eed);
         let span = (d.pitch_end_deg - d.pitch_start_deg).to_radians();
         let omega = self.omega_deg_s.to_radians();
-        let (hand, tremor, variation, pitch) = match self.hand {
+        let split = self.split;
+        let (imu_pitch, accel) = imu(&mut rng, split);
+        let mut walk_m_s = 0.0;
+        let mut trace_name = None;
+        let (hand, tremor, band, variation, pitch, gait) = match self.hand {
             HandClass::Real => (
                 Hand {
                     wrist_x_m: 0.0,
@@ -152,12 +250,10 @@ impl RunSpec {
                     walk_speed_m_s: 0.0,
                 },
                 (0.2 + 0.2 * rng.random::<f64>()).to_radians(),
+                (8.0, 12.0),
                 0.2,
-                PitchNoise {
-                    bias_rad_s: (-0.2 + 0.4 * rng.random::<f64>()).to_radians(),
-                    sigma_rad: 0.02f64.to_radians(),
-                    ..Default::default()
-                },
+                imu_pitch,
+                Gait::None,
             ),
             HandClass::Paper => (
                 Hand {
@@ -168,11 +264,62 @@ impl RunSpec {
                     walk_speed_m_s: 0.0,
                 },
                 0.0,
+                (8.0, 12.0),
                 0.0,
-                PitchNoise { bias_rad_s: 0.0, sigma_rad: 0.02f64.to_radians(), ..Default::default() },
+                PitchNoise { bias_rad_s: 0.0, sigma_rad: 0.02f64.to_radians(), ..imu_pitch },
+                Gait::None,
             ),
+            HandClass::WalkTrace | HandClass::WalkGait => {
+                walk_m_s = draw(&mut rng, split.range((0.7, 1.3), (0.5, 1.5)));
+                let gait = if self.hand == HandClass::WalkTrace {
+                    let all = traces()?.ok_or("the hand-imu traces are absent (../shared/data/hand-imu)")?;
+                    let mine: Vec<&Arc<GaitTrace>> = all
+                        .iter()
+                        .enumerate()
+                        .filter(|(i, _)| split.holds_trace(*i))
+                        .map(|(_, t)| t)
+                        .collect();
+                    let t = mine[rng.random_range(0..mine.len())].clone();
+                    trace_name = Some(t.name.clone());
+                    let start_s = rng.random::<f64>() * t.duration_s();
+                    Gait::Trace { trace: t, start_s }
+                } else {
+                    let vertical = draw(&mut rng, split.range((0.01, 0.03), (0.0, 0.04)));
+                    Gait::Parametric(GaitParams {
+                        step_hz: draw(&mut rng, split.range((1.7, 2.1), (1.6, 2.2))),
+                        vertical_peak_m: vertical,
+                        harmonic: draw(&mut rng, (0.1, 0.4)),
+                        surge_peak_m: vertical * draw(&mut rng, (0.2, 0.5)),
+                        pitch_rms_rad: draw(&mut rng, split.range((0.5, 3.0), (0.0, 4.0))).to_radians(),
+                        phases: [0.0; 4].map(|_: f64| rng.random::<f64>() * std::f64::consts::TAU),
+                    })
+                };
+                let gait = match (gait, self.bob_peak_m) {
+                    (Gait::Parametric(mut p), Some(b)) => {
+                        p.vertical_peak_m = b;
+                        p.surge_peak_m = 0.35 * b;
+                        Gait::Parametric(p)
+                    }
+                    (g, _) => g,
+                };
+                let (lo, hi) = split.range((0.09, 0.17), (0.06, 0.2));
+                (
+                    Hand {
+                        wrist_x_m: 0.0,
+                        wrist_height_m: 0.85 + 0.25 * rng.random::<f64>(),
+                        offset_forward_m: draw(&mut rng, (lo, hi)),
+                        offset_up_m: -0.02 + 0.04 * rng.random::<f64>(),
+                        walk_speed_m_s: walk_m_s,
+                    },
+                    draw(&mut rng, (0.02, 0.05)).to_radians(),
+                    (6.0, 12.0),
+                    0.2,
+                    imu_pitch,
+                    gait,
+                )
+            }
         };
-        let cfg = MotionConfig {
+        let mut cfg = MotionConfig {
             hand,
             trajectory: Trajectory::parse(self.trajectory)?,
             pitch_start_rad: d.pitch_start_deg.to_radians(),
@@ -181,10 +328,17 @@ impl RunSpec {
             speed_variation: variation,
             speed_variation_period_s: span / omega,
             tremor_rms_rad: tremor,
-            tremor_band_hz: (8.0, 12.0),
-            gait: vcane_sim::Gait::None,
+            tremor_band_hz: band,
+            gait,
             seed: self.seed,
         };
+        if self.hand.walks() {
+            // The walker arrives at the scene's standing spot as the sweep ends, so every hazard
+            // stays ahead of the walk; the scene's first floor reaches back under the whole walk.
+            let duration = Motion::new(cfg.clone())?.duration_s();
+            cfg.hand.wrist_x_m = d.wrist_x_m - walk_m_s * duration;
+            scene.extend_start_m(walk_m_s * duration + 1.0);
+        }
         let motion = Motion::new(cfg)?;
         let sampling = SamplingConfig { rate_hz: self.sensor.rate_hz(), ..Default::default() };
         let noise = NoiseConfig {
@@ -192,29 +346,55 @@ impl RunSpec {
             outlier_rate: 0.004,
             dropout_rate: 0.01,
             pitch,
-            accel: None,
+            accel: Some(accel),
             seed: self.seed ^ 0xa5a5,
         };
         let p = simulate(&scene, &motion, &sampling, &noise)?;
-        Ok((p, Drawn { offset_forward_m: hand.offset_forward_m, tremor_deg: tremor.to_degrees() }))
+        Ok((
+            p,
+            Drawn {
+                offset_forward_m: hand.offset_forward_m,
+                tremor_deg: tremor.to_degrees(),
+                walk_m_s,
+                trace: trace_name,
+            },
+        ))
     }
 }
 
 /// The generated suite: scenes x trajectories (up, up-down) x angular speeds x sensors, with
-/// `seeds` seeds each.
-pub fn suite(hand: HandClass, omegas_deg_s: &[f64], sensors: &[SensorClass], seeds: u64) -> Vec<RunSpec> {
+/// `seeds` seeds each; the seeds of the two splits never overlap.
+pub fn suite(
+    hand: HandClass,
+    split: Split,
+    omegas_deg_s: &[f64],
+    sensors: &[SensorClass],
+    seeds: u64,
+) -> Vec<RunSpec> {
     let mut out = Vec::new();
-    let mut seed = match hand {
+    let hand_base = match hand {
         HandClass::Real => 1000,
         HandClass::Paper => 2000,
+        HandClass::WalkTrace => 3000,
+        HandClass::WalkGait => 4000,
     };
+    let mut seed = hand_base + if split == Split::HeldOut { 1_000_000 } else { 0 };
     for &scene in &SCENES {
         for trajectory in ["up", "up-down"] {
             for &omega in omegas_deg_s {
                 for &sensor in sensors {
                     for _ in 0..seeds {
                         seed += 1;
-                        out.push(RunSpec { scene, trajectory, omega_deg_s: omega, sensor, hand, seed });
+                        out.push(RunSpec {
+                            scene,
+                            trajectory,
+                            omega_deg_s: omega,
+                            sensor,
+                            hand,
+                            split,
+                            seed,
+                            bob_peak_m: None,
+                        });
                     }
                 }
             }
@@ -223,29 +403,20 @@ pub fn suite(hand: HandClass, omegas_deg_s: &[f64], sensors: &[SensorClass], see
     out
 }
 
-/// A named detector, with the pivot offset filled in per hand.
+/// A named detector: one setting for every hand (a detector gets no hint of which generator
+/// made its input).
 #[derive(Clone, Debug)]
 pub struct NamedDetector {
     /// Name for tables.
     pub name: &'static str,
-    /// The spec for a real hand.
-    pub real: DetectorSpec,
-    /// The spec for the paper's conditions (the configured offset and hand model differ).
-    pub paper: DetectorSpec,
+    /// The spec.
+    pub spec: DetectorSpec,
 }
 
 impl NamedDetector {
-    /// A detector whose spec `spec` gives for each hand.
-    pub fn new(name: &'static str, spec: impl Fn(HandClass) -> DetectorSpec) -> Self {
-        NamedDetector { name, real: spec(HandClass::Real), paper: spec(HandClass::Paper) }
-    }
-
-    /// The spec for a hand.
-    pub fn spec(&self, hand: HandClass) -> &DetectorSpec {
-        match hand {
-            HandClass::Real => &self.real,
-            HandClass::Paper => &self.paper,
-        }
+    /// A named detector.
+    pub fn new(name: &'static str, spec: DetectorSpec) -> Self {
+        NamedDetector { name, spec }
     }
 }
 
@@ -277,7 +448,7 @@ pub fn evaluate(runs: &[RunSpec], detectors: &[NamedDetector]) -> Result<Vec<Run
                         let samples = profile.measured();
                         let noise = run.sensor.observation_noise();
                         for d in detectors {
-                            let feats = run_detector(d.spec(run.hand), &samples, noise);
+                            let feats = run_detector(&d.spec, &samples, noise);
                             out.push(RunResult {
                                 detector: d.name,
                                 run: run.clone(),

@@ -248,8 +248,8 @@ impl Config {
         let t = &self.tracker;
         let noise = self.observation_noise()?;
         let (model, process_noise) = match (t.model.as_str(), has_pitch) {
-            ("known-angle", _) => (ModelKind::KnownAngle, tuned::PLANE_NOISE),
-            ("pitch-gait", _) | ("auto", true) => (ModelKind::PitchGait, tuned::PLANE_NOISE),
+            ("known-angle", _) | ("auto", true) => (ModelKind::KnownAngle, tuned::PLANE_NOISE),
+            ("pitch-gait", _) => (ModelKind::PitchGait, tuned::PLANE_NOISE),
             ("pitch-accel", _) => (ModelKind::PitchAccel, tuned::PLANE_NOISE),
             ("gamma-free", _) => (ModelKind::GammaFree, 0.3),
             _ => (ModelKind::RangeOnly, t.tremor_deg.to_radians()),

@@ -297,6 +297,18 @@ impl Scene {
         Scene::from_toml(&text, &name)
     }
 
+    /// Move the start of the scene's first segment `by_m` further back (for a walker who starts
+    /// far from the scene's standing spot): a level first floor simply gets longer.
+    pub fn extend_start_m(&mut self, by_m: f64) {
+        if let Some(first) = self.segments.first_mut() {
+            let dir = [first.from[0] - first.to[0], first.from[1] - first.to[1]];
+            let len = dir[0].hypot(dir[1]);
+            if len > 0.0 && by_m > 0.0 {
+                first.from = [first.from[0] + dir[0] / len * by_m, first.from[1] + dir[1] / len * by_m];
+            }
+        }
+    }
+
     /// Height of the ground at `x`: the highest point of the polyline above `x` (a vertical
     /// segment counts at its top). `None` beyond the ends of the scene.
     pub fn ground_height_m(&self, x_m: f64) -> Option<f64> {

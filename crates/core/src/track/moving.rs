@@ -119,13 +119,16 @@ impl Velocity {
     fn advance(&mut self, t_s: f64, accel: Option<[f64; 2]>, cfg: &MovingConfig) {
         let dt = self.t_s.map_or(0.0, |t| (t_s - t).clamp(0.0, MAX_DT_S));
         self.t_s = Some(t_s);
+        // Only the vertical part is integrated: the forward part of the accelerometer carries the
+        // surge (a centimetre) and its bias, which would wander without bound; the walking speed
+        // itself only a wall shows.
         if let (Motion::Accel, Some(a)) = (cfg.motion, accel) {
-            self.v[0] += a[0] * dt;
             self.v[1] += a[1] * dt;
         }
         self.v[1] *= libm::exp(-dt / VERTICAL_LEAK_S);
-        // A learned forward speed is forgotten: its uncertainty grows back to the prior's.
+        // A learned forward speed is forgotten: it fades and its uncertainty grows back.
         let k = libm::exp(-dt / FORWARD_MEMORY_S);
+        self.v[0] *= k;
         self.sigma[0] = cfg.speed_sigma_m_s - (cfg.speed_sigma_m_s - self.sigma[0]) * k;
         self.sigma[1] = cfg.vertical_speed_sigma_m_s;
     }
