@@ -12,7 +12,10 @@
 //!   simulator's tests and the trackers.
 //! - [`track`]: EKF trackers of the range profile and feature detection (section 3).
 //! - [`cue`]: the continuous range cue and the feature patterns for the hand or the ear.
-//! - [`wire`]: byte-level frames of serial 1-D lidars (Benewake TF-Luna, TFmini-S, TFmini Plus).
+//! - [`pose`]: an IMU's mounting, and its readings as the device's pointing angle and the
+//!   world-frame acceleration of the walking hand.
+//! - [`wire`]: byte-level frames of serial 1-D lidars (Benewake TF-Luna, TFmini-S, TFmini Plus)
+//!   and of the BNO08x IMU's UART-RVC mode.
 #![cfg_attr(not(feature = "std"), no_std)]
 #![forbid(unsafe_code)]
 #![warn(missing_docs)]
@@ -22,6 +25,7 @@ pub mod exposure;
 pub mod geometry;
 pub mod image;
 pub mod plane;
+pub mod pose;
 pub mod ranging;
 pub mod sample;
 pub mod spot;

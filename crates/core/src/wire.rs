@@ -8,6 +8,10 @@
 //! temperature is `raw / 8 - 256` degrees Celsius. [`BenewakeParser`] resynchronises byte by byte
 //! after garbage, counts checksum failures, and applies each model's rule for invalid readings,
 //! which become no-return samples, never ranges.
+//!
+//! [`bno08x`]: the BNO08x fusion IMU's UART-RVC frame (pointing angle and acceleration).
+
+pub mod bno08x;
 
 /// Length of a frame.
 pub const FRAME_LEN: usize = 9;
