@@ -56,6 +56,19 @@ pub struct RunArgs {
     /// `Z <pitch_rad>`).
     #[arg(long, value_name = "SRC")]
     pitch: Option<String>,
+    /// A fusion IMU on its own serial port for the pointing angle and the hand's acceleration:
+    /// `bno08x-rvc:PORT` (a BNO080/085/086 in UART-RVC mode, 115200 8N1, 100 Hz). Needs a live
+    /// range source (`tfluna:PORT`, ...). A stalled (no valid frame for 100 ms) or garbled IMU
+    /// raises the fault cue and the run goes on with the range-only tracker until it is back.
+    #[arg(long, value_name = "IMU", conflicts_with = "pitch")]
+    imu: Option<String>,
+    /// How the IMU sits in the device: comma-separated `axis=x|y` (the IMU axis along the
+    /// beam; x: its pitch is the beam's angle, y: its roll), `flip` (that angle grows when the
+    /// beam goes down), `offset-deg=DEG` (the beam's angle above that axis), `gravity=included|
+    /// removed` (what the IMU's accelerations hold; the BNO08x's include gravity). Default:
+    /// `axis=x,offset-deg=0,gravity=included`.
+    #[arg(long, value_name = "MOUNT", requires = "imu")]
+    imu_mount: Option<String>,
 }
 
 /// Load the configuration file, or the defaults.
@@ -71,11 +84,12 @@ pub fn load_config(path: Option<&PathBuf>) -> Result<Config> {
 
 fn print_report(r: &RunReport) {
     eprintln!(
-        "{} samples processed, {} dropped (processing behind), {} features, {} faults",
+        "{} samples processed, {} dropped (processing behind), {} features, {} faults, {} pointing-angle faults",
         r.samples,
         r.dropped,
         r.features.len(),
-        r.faults.len()
+        r.faults.len(),
+        r.pitch_faults.len()
     );
     if !r.source.is_empty() {
         eprintln!("  source: {}", r.source);
@@ -112,6 +126,11 @@ pub fn run(a: RunArgs) -> Result<()> {
     let mut source = vcane_pipeline::source::open(&a.source, &opts).map_err(anyhow::Error::msg)?;
     if let Some(p) = &a.pitch {
         source = Box::new(vcane_pipeline::source::WithPitch::open(source, p).map_err(anyhow::Error::msg)?);
+    }
+    if let Some(imu) = &a.imu {
+        let mount =
+            vcane_pipeline::imu::parse_mount(a.imu_mount.as_deref().unwrap_or("")).map_err(anyhow::Error::msg)?;
+        source = Box::new(vcane_pipeline::imu::WithImu::open(source, imu, mount).map_err(anyhow::Error::msg)?);
     }
     let patterns = config.patterns().map_err(anyhow::Error::msg)?;
     let mut sinks = Vec::new();

@@ -62,11 +62,18 @@ pub enum Record {
         t_s: f64,
         /// What happened.
         message: String,
+        /// Absent for the range source; `"imu"` when the pointing angle was lost (the run went
+        /// on without it, with the range-only tracker).
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        sensor: Option<String>,
     },
     /// The sensor delivers again.
     Recovered {
         /// Time, seconds.
         t_s: f64,
+        /// As in `fault`: `"imu"` when the pointing angle is back.
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        sensor: Option<String>,
     },
     /// A detected feature.
     Feature(FeatureRecord),

@@ -5,6 +5,7 @@
 
 pub mod calibration;
 pub mod config;
+pub mod imu;
 pub mod run;
 pub mod sink;
 pub mod source;

@@ -72,8 +72,10 @@ pub struct RunReport {
     pub dropped: u64,
     /// Features decided.
     pub features: Vec<Feature>,
-    /// Faults raised.
+    /// Faults raised (the range source stopped delivering).
     pub faults: Vec<(f64, String)>,
+    /// Pointing-angle faults (an IMU stalled or garbled; the run went on without the angle).
+    pub pitch_faults: Vec<(f64, String)>,
     /// Per-stage latency.
     pub latency: Vec<Latency>,
     /// The source's account.
@@ -86,10 +88,19 @@ pub struct RunReport {
     pub error: Option<String>,
 }
 
-/// The queue's contents: samples with their arrival, whether the source is done, and how many
+/// What goes through the queue: samples, and the pointing angle's faults in their place
+/// between the samples.
+#[derive(Debug)]
+enum Item {
+    Sample(RangeSample),
+    PitchFault(f64, String),
+    PitchRecovered(f64),
+}
+
+/// The queue's contents: items with their arrival, whether the source is done, and how many
 /// samples were dropped.
 struct QueueState {
-    items: VecDeque<(RangeSample, Instant)>,
+    items: VecDeque<(Item, Instant)>,
     closed: bool,
     dropped: u64,
 }
@@ -102,12 +113,18 @@ struct Queue {
 }
 
 impl Queue {
-    fn push(&self, s: RangeSample, drop_oldest: bool) {
+    fn push(&self, s: Item, drop_oldest: bool) {
         let mut g = self.items.lock().unwrap_or_else(|e| e.into_inner());
         while g.items.len() >= self.cap {
             if drop_oldest {
-                g.items.pop_front();
-                g.dropped += 1;
+                // The oldest sample goes; fault events are never dropped.
+                match g.items.iter().position(|x| matches!(x.0, Item::Sample(_))) {
+                    Some(i) => {
+                        g.items.remove(i);
+                        g.dropped += 1;
+                    }
+                    None => break,
+                }
             } else {
                 g = self.cv.wait(g).unwrap_or_else(|e| e.into_inner());
             }
@@ -120,7 +137,7 @@ impl Queue {
         self.cv.notify_all();
     }
     /// An item, `Ok(None)` on timeout, `Err(())` when closed and empty.
-    fn pop(&self, timeout: Duration) -> Result<Option<(RangeSample, Instant)>, ()> {
+    fn pop(&self, timeout: Duration) -> Result<Option<(Item, Instant)>, ()> {
         let mut g = self.items.lock().unwrap_or_else(|e| e.into_inner());
         let deadline = Instant::now() + timeout;
         loop {
@@ -172,6 +189,14 @@ pub fn process_offline(config: &Config, has_pitch: bool, inputs: &[Record]) -> R
     let (mut feats, mut cues) = (Vec::new(), Vec::new());
     for r in inputs {
         match r {
+            // The pointing angle lost and back: the live run switched trackers there.
+            Record::Fault { t_s, sensor: Some(_), .. } => {
+                cues.push((*t_s, Event::Fault));
+                if has_pitch {
+                    tracker = config.tracker(false)?;
+                }
+            }
+            Record::Recovered { sensor: Some(_), .. } if has_pitch => tracker = config.tracker(true)?,
             Record::Sample { t_s, range_m, pitch_rad, accel_m_s2 } => {
                 let s = RangeSample {
                     t_s: *t_s,
@@ -237,7 +262,9 @@ pub fn run(
         std::thread::spawn(move || {
             while !stop.load(std::sync::atomic::Ordering::Relaxed) {
                 match source.next() {
-                    Step::Sample(s) => q.push(s, live),
+                    Step::Sample(s) => q.push(Item::Sample(s), live),
+                    Step::PitchFault { t_s, message } => q.push(Item::PitchFault(t_s, message), live),
+                    Step::PitchRecovered { t_s } => q.push(Item::PitchRecovered(t_s), live),
                     Step::Idle => {}
                     Step::Warning(w) => {
                         let _ = warn_tx.send(Ok(w));
@@ -303,6 +330,8 @@ pub fn run(
     let mut first_t: Option<f64> = None;
     let mut last_arrival = Instant::now();
     let mut in_fault = false;
+    // Whether samples carry a trustworthy pointing angle now (an IMU can come and go).
+    let mut pitch_ok = has_pitch;
     loop {
         while let Ok(w) = warn_rx.try_recv() {
             match w {
@@ -317,10 +346,44 @@ pub fn run(
             }
         }
         match queue.pop(Duration::from_millis(20)) {
-            Ok(Some((s, arrived))) => {
+            Ok(Some((Item::PitchFault(t, msg), _))) => {
+                // Degrade to the range-only tracker (a new track), with the fault cue.
+                eprintln!("pointing-angle fault: {msg}; tracking without the angle");
+                report.pitch_faults.push((t, msg.clone()));
+                record(Record::Fault { t_s: t, message: msg.clone(), sensor: Some("imu".into()) }, &mut report);
+                record(Record::Cue { t_s: t, event: event_name(Event::Fault).into() }, &mut report);
+                send(t, Msg::Fault(msg));
+                send(t, Msg::Trigger(Event::Fault));
+                if pitch_ok {
+                    pitch_ok = false;
+                    match config.tracker(false) {
+                        Ok(t) => tracker = t,
+                        Err(e) => {
+                            report.error.get_or_insert(e);
+                            break;
+                        }
+                    }
+                }
+            }
+            Ok(Some((Item::PitchRecovered(t), _))) => {
+                eprintln!("pointing angle back: tracking with it again");
+                record(Record::Recovered { t_s: t, sensor: Some("imu".into()) }, &mut report);
+                send(t, Msg::Recovered);
+                if has_pitch && !pitch_ok {
+                    pitch_ok = true;
+                    match config.tracker(true) {
+                        Ok(t) => tracker = t,
+                        Err(e) => {
+                            report.error.get_or_insert(e);
+                            break;
+                        }
+                    }
+                }
+            }
+            Ok(Some((Item::Sample(s), arrived))) => {
                 if in_fault {
                     in_fault = false;
-                    record(Record::Recovered { t_s: s.t_s }, &mut report);
+                    record(Record::Recovered { t_s: s.t_s, sensor: None }, &mut report);
                     send(s.t_s, Msg::Recovered);
                 }
                 last_arrival = Instant::now();
@@ -337,8 +400,11 @@ pub fn run(
                     },
                     &mut report,
                 );
-                let sample =
-                    if has_pitch { s } else { RangeSample { pitch_rad: None, accel_m_s2: None, ..s } };
+                let sample = if has_pitch && pitch_ok {
+                    s
+                } else {
+                    RangeSample { pitch_rad: None, accel_m_s2: None, ..s }
+                };
                 let step = tracker.push(&sample);
                 send(s.t_s, Msg::Range(s.range_m));
                 if let Some(f) = step.feature {
@@ -369,7 +435,7 @@ pub fn run(
                     );
                     eprintln!("sensor fault: {msg}");
                     report.faults.push((t, msg.clone()));
-                    record(Record::Fault { t_s: t, message: msg.clone() }, &mut report);
+                    record(Record::Fault { t_s: t, message: msg.clone(), sensor: None }, &mut report);
                     record(Record::Cue { t_s: t, event: event_name(Event::Fault).into() }, &mut report);
                     send(t, Msg::Fault(msg));
                     send(t, Msg::Trigger(Event::Fault));

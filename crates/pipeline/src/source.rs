@@ -33,6 +33,19 @@ pub enum Step {
     End,
     /// The source failed (unplugged, unreadable); the message says where.
     Error(String),
+    /// The pointing angle is lost from this time on (sample clock, seconds): an IMU stalled or
+    /// garbled. Samples carry no pitch until [`Step::PitchRecovered`]; the range source goes on.
+    PitchFault {
+        /// Time on the sample clock, seconds.
+        t_s: f64,
+        /// What happened, naming the port.
+        message: String,
+    },
+    /// The pointing angle is back (sample clock, seconds).
+    PitchRecovered {
+        /// Time on the sample clock, seconds.
+        t_s: f64,
+    },
 }
 
 /// A source of range samples.
@@ -46,6 +59,11 @@ pub trait Source: Send {
     }
     /// Whether samples carry a pitch.
     fn has_pitch(&self) -> bool;
+    /// For a live source, the instant its sample clock reads zero (so that a second sensor can
+    /// be put on the same clock); `None` for offline sources.
+    fn epoch(&self) -> Option<Instant> {
+        None
+    }
     /// A one-line account at the end (counts of garbage, bad frames, ...).
     fn report(&self) -> String {
         String::new()
@@ -276,6 +294,9 @@ impl Source for SerialLidar {
     }
     fn has_pitch(&self) -> bool {
         false
+    }
+    fn epoch(&self) -> Option<Instant> {
+        Some(self.start)
     }
     fn report(&self) -> String {
         let s = self.parser.stats();
@@ -658,6 +679,9 @@ impl Source for WithPitch {
     }
     fn has_pitch(&self) -> bool {
         true
+    }
+    fn epoch(&self) -> Option<Instant> {
+        self.inner.epoch()
     }
     fn report(&self) -> String {
         self.inner.report()
