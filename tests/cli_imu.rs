@@ -240,7 +240,8 @@ fn imu_garbage_and_bad_checksums_fault_then_recover() {
     let after = r.records[back..].iter().filter(|x| kind(x) == "sample").collect::<Vec<_>>();
     assert!(after.iter().filter(|x| has_pitch(x)).count() > after.len() / 2, "the pitch is back");
     let err = String::from_utf8_lossy(&r.out.stderr);
-    let summary = err.lines().find(|l| l.contains("IMU bno08x-rvc")).expect("the IMU's account");
+    let line = err.lines().find(|l| l.contains("IMU bno08x-rvc")).expect("the IMU's account");
+    let summary = &line[line.find("IMU bno08x-rvc").unwrap()..];
     let count = |what: &str| -> u64 {
         let i = summary.find(what).unwrap_or_else(|| panic!("{what} in {summary}"));
         summary[..i].trim_end().rsplit(' ').next().unwrap().parse().unwrap()
