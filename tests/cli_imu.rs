@@ -55,6 +55,9 @@ enum Imu {
 
 struct Run {
     out: Output,
+    /// The recording (in `_dir`).
+    rec: std::path::PathBuf,
+    _dir: tempfile::TempDir,
     records: Vec<serde_json::Value>,
     features: String,
 }
@@ -137,7 +140,7 @@ fn run(seconds: f64, imu: impl Fn(f64) -> Imu) -> Run {
     let records = text.lines().skip(1).map(|l| serde_json::from_str(l).expect("a JSON record")).collect();
     let features = std::fs::read_to_string(&feats).unwrap_or_default();
     drop((lidar_slave, imu_slave));
-    Run { out, records, features }
+    Run { out, rec, _dir: dir, records, features }
 }
 
 fn kind(r: &serde_json::Value) -> &str {
@@ -173,6 +176,7 @@ fn check_fault_and_no_pitch_after(r: &Run) -> (f64, Option<usize>) {
         .map(t_of)
         .fold(f64::NAN, f64::max);
     assert!(last_pitched.is_finite(), "samples carried a pitch before the fault");
+    eprintln!("fault {:.0} ms after the last pitched sample", 1000.0 * (t_fault - last_pitched));
     assert!(
         t_fault - last_pitched < 0.2,
         "fault {:.0} ms after the last frame (sample clock)",
@@ -218,6 +222,16 @@ fn tfluna_and_bno08x_rvc_find_the_curb_with_the_known_angle() {
         r.features
     );
     assert!(err.contains("IMU bno08x-rvc") && err.contains("checksum errors"), "{err}");
+    // The curb, both ways, and nothing else: the features sit at the edge's angle (the beam
+    // meets the edge 1 m down and 1.6 m ahead at atan(1 / 1.6) = 32 deg below the horizon).
+    let feats: Vec<serde_json::Value> =
+        r.features.lines().map(|l| serde_json::from_str(l).unwrap()).collect();
+    for f in &feats {
+        let p = f["pitch_rad"].as_f64().unwrap();
+        assert!((p - (-1f64).atan2(1.6)).abs() < 3f64.to_radians(), "{f}");
+    }
+    assert!(r.features.contains("jump_farther") && r.features.contains("jump_nearer"), "{}", r.features);
+    assert!(feats.len() <= 3, "{}", r.features);
 }
 
 #[test]
@@ -249,6 +263,10 @@ fn imu_garbage_and_bad_checksums_fault_then_recover() {
     assert!(count("checksum errors") > 20, "{summary}");
     assert!(count("garbage bytes skipped") > 20, "{summary}");
     assert!(count("frames,") > 100, "{summary}");
+    // The replay switches trackers at the same records and reproduces the run.
+    let out = Command::new(env!("CARGO_BIN_EXE_vcane")).arg("replay").arg(&r.rec).output().unwrap();
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(out.status.success() && text.contains("reproduced exactly"), "{text}");
 }
 
 #[test]
