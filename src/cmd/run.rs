@@ -128,9 +128,10 @@ pub fn run(a: RunArgs) -> Result<()> {
         source = Box::new(vcane_pipeline::source::WithPitch::open(source, p).map_err(anyhow::Error::msg)?);
     }
     if let Some(imu) = &a.imu {
-        let mount =
-            vcane_pipeline::imu::parse_mount(a.imu_mount.as_deref().unwrap_or("")).map_err(anyhow::Error::msg)?;
-        source = Box::new(vcane_pipeline::imu::WithImu::open(source, imu, mount).map_err(anyhow::Error::msg)?);
+        let mount = vcane_pipeline::imu::parse_mount(a.imu_mount.as_deref().unwrap_or(""))
+            .map_err(anyhow::Error::msg)?;
+        source =
+            Box::new(vcane_pipeline::imu::WithImu::open(source, imu, mount).map_err(anyhow::Error::msg)?);
     }
     let patterns = config.patterns().map_err(anyhow::Error::msg)?;
     let mut sinks = Vec::new();

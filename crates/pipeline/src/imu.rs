@@ -111,11 +111,10 @@ pub fn parse_mount(spec: &str) -> Result<ImuMount, String> {
             ("axis", Some("y")) => m.beam_axis = BeamAxis::Y,
             ("flip", None) => m.flip = true,
             ("offset-deg", Some(d)) => {
-                let d: f64 = d
-                    .parse()
-                    .ok()
-                    .filter(|d: &f64| d.is_finite() && d.abs() <= 90.0)
-                    .ok_or(format!("--imu-mount {spec:?}: offset-deg={d}: expected degrees within +-90"))?;
+                let d: f64 =
+                    d.parse().ok().filter(|d: &f64| d.is_finite() && d.abs() <= 90.0).ok_or(format!(
+                        "--imu-mount {spec:?}: offset-deg={d}: expected degrees within +-90"
+                    ))?;
                 m.pitch_offset_rad = d.to_radians();
             }
             ("gravity", Some("included")) => m.accel_includes_gravity = true,
@@ -432,7 +431,8 @@ mod tests {
     #[test]
     fn poses_interpolate_and_do_not_reach_far() {
         let p = |x: f64| DevicePose { pitch_rad: x, accel_m_s2: Some([x, -x]) };
-        let g = Shared { frames: [(1.00, p(0.1)), (1.01, p(0.2)), (1.10, p(0.5))].into(), ..Default::default() };
+        let g =
+            Shared { frames: [(1.00, p(0.1)), (1.01, p(0.2)), (1.10, p(0.5))].into(), ..Default::default() };
         let a = WithImu::pose_at(&g, 1.005).unwrap();
         assert!((a.pitch_rad - 0.15).abs() < 1e-9 && (a.accel_m_s2.unwrap()[1] + 0.15).abs() < 1e-9);
         assert_eq!(WithImu::pose_at(&g, 1.05), None, "40 ms from the nearest frame");

@@ -350,7 +350,10 @@ pub fn run(
                 // Degrade to the range-only tracker (a new track), with the fault cue.
                 eprintln!("pointing-angle fault: {msg}; tracking without the angle");
                 report.pitch_faults.push((t, msg.clone()));
-                record(Record::Fault { t_s: t, message: msg.clone(), sensor: Some("imu".into()) }, &mut report);
+                record(
+                    Record::Fault { t_s: t, message: msg.clone(), sensor: Some("imu".into()) },
+                    &mut report,
+                );
                 record(Record::Cue { t_s: t, event: event_name(Event::Fault).into() }, &mut report);
                 send(t, Msg::Fault(msg));
                 send(t, Msg::Trigger(Event::Fault));

@@ -397,8 +397,8 @@ mod tests {
 
     /// The example frame of the BNO080 datasheet, figure 1-25's text.
     const DATASHEET_EXAMPLE: [u8; FRAME_LEN] = [
-        0xAA, 0xAA, 0xDE, 0x01, 0x00, 0x92, 0xFF, 0x25, 0x08, 0x8D, 0xFE, 0xEC, 0xFF, 0xD1, 0x03, 0x00,
-        0x00, 0x00, 0xE7,
+        0xAA, 0xAA, 0xDE, 0x01, 0x00, 0x92, 0xFF, 0x25, 0x08, 0x8D, 0xFE, 0xEC, 0xFF, 0xD1, 0x03, 0x00, 0x00,
+        0x00, 0xE7,
     ];
 
     #[test]
@@ -423,10 +423,7 @@ mod tests {
     fn rejects_bad_headers_checksums_and_implausible_fields() {
         let mut bad = DATASHEET_EXAMPLE;
         bad[18] ^= 1;
-        assert_eq!(
-            Bno08xFrameView::check(&bad),
-            Err(FrameError::Checksum { got: 0xE6, computed: 0xE7 })
-        );
+        assert_eq!(Bno08xFrameView::check(&bad), Err(FrameError::Checksum { got: 0xE6, computed: 0xE7 }));
         let mut bad = DATASHEET_EXAMPLE;
         bad[1] = 0xAB;
         assert_eq!(Bno08xFrameView::check(&bad), Err(FrameError::Header));
