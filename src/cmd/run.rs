@@ -64,9 +64,9 @@ pub struct RunArgs {
     imu: Option<String>,
     /// How the IMU sits in the device: comma-separated `axis=x|y` (the IMU axis along the
     /// beam; x: its pitch is the beam's angle, y: its roll), `flip` (that angle grows when the
-    /// beam goes down), `offset-deg=DEG` (the beam's angle above that axis), `gravity=included|
-    /// removed` (what the IMU's accelerations hold; the BNO08x's include gravity). Default:
-    /// `axis=x,offset-deg=0,gravity=included`.
+    /// beam goes down), `offset-deg=DEG` (the beam's angle above that axis),
+    /// `gravity=included|removed` (what the IMU's accelerations hold; the BNO08x's include
+    /// gravity). Default: `axis=x,offset-deg=0,gravity=included`.
     #[arg(long, value_name = "MOUNT", requires = "imu")]
     imu_mount: Option<String>,
 }

@@ -8,11 +8,15 @@
 //! {"rec":"sample","t_s":0.0,"range_m":1.23,"pitch_rad":-0.9}
 //! {"rec":"fault","t_s":2.5,"message":"no data from /dev/ttyUSB0 for 200 ms"}
 //! {"rec":"recovered","t_s":3.1}
+//! {"rec":"fault","t_s":4.2,"message":"IMU /dev/ttyUSB1: no valid frame for 104 ms","sensor":"imu"}
+//! {"rec":"recovered","t_s":5.0,"sensor":"imu"}
 //! {"rec":"feature","index":42,"decided_index":43,"t_s":2.8,...}
 //! {"rec":"cue","t_s":2.8667,"event":"jump_farther"}
 //! {"rec":"end","t_s":9.9,"samples":150}
 //! ```
 //!
+//! A `fault` or `recovered` with `"sensor":"imu"` is the pointing angle lost or back (the range
+//! source went on; the run switched between the known-angle and the range-only tracker there).
 //! `sample`, `fault` and `recovered` are the inputs (a camera source records its ranges, not its
 //! frames); `feature` and `cue` are the outputs (`cue` records each pattern trigger; the cue track
 //! between them follows from the ranges). Each record is flushed as it is written, so a recording
