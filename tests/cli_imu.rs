@@ -196,6 +196,13 @@ fn check_fault_and_no_pitch_after(r: &Run) -> (f64, Option<usize>) {
     (t_fault, back)
 }
 
+/// The replay switches trackers at the same records and reproduces the run.
+fn replays_exactly(r: &Run) {
+    let out = Command::new(env!("CARGO_BIN_EXE_vcane")).arg("replay").arg(&r.rec).output().unwrap();
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(out.status.success() && text.contains("reproduced exactly"), "{text}");
+}
+
 #[test]
 fn tfluna_and_bno08x_rvc_find_the_curb_with_the_known_angle() {
     let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
@@ -241,6 +248,7 @@ fn imu_stopping_halfway_degrades_to_range_only_with_the_fault_cue() {
     let (_, back) = check_fault_and_no_pitch_after(&r);
     assert!(back.is_none(), "the IMU never came back");
     assert_eq!(imu_faults(&r).len(), 1);
+    replays_exactly(&r);
 }
 
 #[test]
@@ -263,10 +271,7 @@ fn imu_garbage_and_bad_checksums_fault_then_recover() {
     assert!(count("checksum errors") > 20, "{summary}");
     assert!(count("garbage bytes skipped") > 20, "{summary}");
     assert!(count("frames,") > 100, "{summary}");
-    // The replay switches trackers at the same records and reproduces the run.
-    let out = Command::new(env!("CARGO_BIN_EXE_vcane")).arg("replay").arg(&r.rec).output().unwrap();
-    let text = String::from_utf8_lossy(&out.stdout);
-    assert!(out.status.success() && text.contains("reproduced exactly"), "{text}");
+    replays_exactly(&r);
 }
 
 #[test]

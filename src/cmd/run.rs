@@ -188,7 +188,10 @@ pub fn replay(a: ReplayArgs) -> Result<()> {
     let config: Config = serde_json::from_value(s.header.config.clone())
         .with_context(|| format!("{}: the header's config", a.session.display()))?;
     config.check().map_err(anyhow::Error::msg)?;
-    let has_pitch = s.records.iter().any(|r| matches!(r, Record::Sample { pitch_rad: Some(_), .. }));
+    // A run with an IMU had a pitch source even if the IMU never delivered (its faults say so).
+    let has_pitch = s.records.iter().any(|r| {
+        matches!(r, Record::Sample { pitch_rad: Some(_), .. } | Record::Fault { sensor: Some(_), .. })
+    });
     let (feats, cues) =
         vcane_pipeline::process_offline(&config, has_pitch, &s.records).map_err(anyhow::Error::msg)?;
     let rec_feats: Vec<_> = s
