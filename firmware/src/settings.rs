@@ -1,0 +1,34 @@
+//! The tracker the firmware runs: the range-only model the host pipeline picks for a lidar
+//! without an IMU (`vcane run --source tfluna:PORT` with `model = "auto"`, the default
+//! `rule`, `offset_forward_m`, `tremor_deg` and `turn_jerk`, and `noise = "const:0.01,0.005"`,
+//! the TF-Luna's 1 cm + 0.5 %). The host test `tests/qemu_firmware.rs` includes this file and
+//! checks it against the pipeline's configuration, so host and firmware run the same tracker.
+
+use vcane_core::track::tuned::{self, ModelKind, Settings};
+use vcane_core::track::{DecisionRule, ObservationNoise};
+
+/// The sensor's offset ahead of the wrist axis the tracker assumes, metres (the pipeline's
+/// default `tracker.offset_forward_m`).
+pub const OFFSET_FORWARD_M: f64 = 0.13;
+
+/// RMS tremor the range-only model allows, degrees (the pipeline's default `tracker.tremor_deg`).
+pub const TREMOR_DEG: f64 = 0.3;
+
+/// The TF-Luna's range noise: `sigma = SIGMA_M + RELATIVE * range`.
+pub const LIDAR_NOISE: ObservationNoise = ObservationNoise::Constant { sigma_m: 0.01, relative: 0.005 };
+
+/// The settings of the range-only tracker (no IMU, so no pitch).
+pub fn range_only() -> Settings {
+    let model = ModelKind::RangeOnly;
+    let rule = DecisionRule::Confirm;
+    Settings {
+        model,
+        rule,
+        gate_probability: tuned::default_gate(model, rule),
+        process_noise: TREMOR_DEG.to_radians(),
+        turn_jerk: tuned::RANGE_ONLY_TURN_JERK,
+        offset_forward_m: OFFSET_FORWARD_M,
+        noise: LIDAR_NOISE,
+        pitch_sigma_rad: tuned::PITCH_SIGMA_RAD,
+    }
+}
