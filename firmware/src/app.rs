@@ -104,17 +104,25 @@ pub fn run<B: Board>(board: &mut B) -> Summary {
             }
             for &b in &buf[..n.min(buf.len())] {
                 let Some(reading) = parser.push(b) else { continue };
-                let c0 = board.cycles();
                 last_good_us = now;
                 if faulted {
                     faulted = false;
                     board.report(format_args!("recovered t_us={now}"));
                 }
+                let c0 = board.cycles();
                 let sample = RangeSample { t_s, range_m: reading.range_m, pitch_rad: None, accel_m_s2: None };
                 let step = tracker.push(&sample);
                 cue.range(t_s, reading.range_m);
                 if let Some(f) = step.feature {
                     cue.trigger(t_s, Event::of(f.kind));
+                }
+                // The cost of a sample: tracking and the cue decision (reports excluded).
+                let c = board.cycles().saturating_sub(c0);
+                s.sample_cycles += c;
+                s.max_sample_cycles = s.max_sample_cycles.max(c);
+                s.samples += 1;
+                s.no_return += reading.range_m.is_none() as u64;
+                if let Some(f) = step.feature {
                     s.features += 1;
                     board.report(format_args!(
                         "feature index={} kind={} decided={} range_m={:.3}",
@@ -124,11 +132,6 @@ pub fn run<B: Board>(board: &mut B) -> Summary {
                         f.range_after_m
                     ));
                 }
-                s.samples += 1;
-                s.no_return += reading.range_m.is_none() as u64;
-                let c = board.cycles().saturating_sub(c0);
-                s.sample_cycles += c;
-                s.max_sample_cycles = s.max_sample_cycles.max(c);
             }
         }
         // The watchdog: nothing good for too long is a fault, never a stale range.

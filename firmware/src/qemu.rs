@@ -80,7 +80,7 @@ pub fn command_line(buf: &mut [u8]) -> &[u8] {
     let mut block = [buf.as_mut_ptr() as usize, buf.len()];
     // SAFETY: SYS_GET_CMDLINE writes at most `buf.len()` bytes into `buf` and the length into
     // `block[1]`.
-    let r = unsafe { syscall!(GET_CMDLINE, block.as_mut_ptr()) };
+    let r = unsafe { cortex_m_semihosting::syscall1(nr::GET_CMDLINE, block.as_mut_ptr() as usize) };
     if r != 0 {
         return &[];
     }
