@@ -176,7 +176,7 @@ pub fn run<B: Board>(board: &mut B) -> Summary {
 
 /// Print the summary lines.
 pub fn report_summary<B: Board>(board: &mut B, s: &Summary) {
-    let per = if s.samples > 0 { s.sample_cycles / s.samples } else { 0 };
+    let per = s.sample_cycles.checked_div(s.samples).unwrap_or(0);
     board.report(format_args!(
         "summary samples={} no_return={} features={} faults={} cycles_per_sample={} max_cycles_per_sample={}",
         s.samples, s.no_return, s.features, s.faults, per, s.max_sample_cycles

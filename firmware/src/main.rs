@@ -23,9 +23,9 @@ use qemu::{HostFile, QemuBoard};
 
 /// The session file's name: the last word of the command line, or `session.vfs`.
 fn session_name(cmdline: &[u8]) -> &[u8] {
-    let words = cmdline.split(|&c| c == b' ').filter(|w| !w.is_empty());
+    let mut words = cmdline.split(|&c| c == b' ').filter(|w| !w.is_empty());
     let n = words.clone().count();
-    match words.last() {
+    match words.next_back() {
         Some(w) if n >= 2 => w,
         _ => b"session.vfs",
     }
@@ -40,7 +40,7 @@ fn main() -> ! {
     let file = match HostFile::open(name) {
         Ok(f) => f,
         Err(_) => {
-            let _ = cortex_m_semihosting::hprintln!(
+            cortex_m_semihosting::hprintln!(
                 "error: cannot open the session {:?}",
                 core::str::from_utf8(name).unwrap_or("?")
             );
