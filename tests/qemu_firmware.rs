@@ -124,6 +124,7 @@ fn simulate(scene: &str, trajectory: &str, seed: u64) -> Vec<RangeSample> {
         speed_variation_period_s: 1.5,
         tremor_rms_rad: 0.3f64.to_radians(),
         tremor_band_hz: (8.0, 12.0),
+        gait: vcane_sim::Gait::None,
         seed,
     })
     .unwrap();
@@ -133,6 +134,7 @@ fn simulate(scene: &str, trajectory: &str, seed: u64) -> Vec<RangeSample> {
         outlier_rate: 0.004,
         dropout_rate: 0.01,
         pitch: PitchNoise::default(),
+        accel: None,
         seed,
     };
     vcane_sim::simulate(&scene, &motion, &sampling, &noise).unwrap().measured()

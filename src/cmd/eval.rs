@@ -47,6 +47,10 @@ pub struct EvalArgs {
     /// Only these hands (comma-separated: real, paper, walk-trace, walk-gait).
     #[arg(long, value_name = "HANDS")]
     hands: Option<String>,
+    /// Also the robustness curve: recall and false features per sweep of the walking gait model
+    /// with its vertical bob set to 0, 1, 2, 3 and 4 cm peak.
+    #[arg(long)]
+    bob_curve: bool,
 }
 
 #[derive(Serialize)]
@@ -129,6 +133,27 @@ pub fn run(a: EvalArgs) -> Result<()> {
     let results = evaluate(&runs, &dets).map_err(anyhow::Error::msg)?;
     eprintln!("  done in {:.1} s", t.elapsed().as_secs_f64());
     let mut md = String::from("## Feature detection on the simulated suite\n\n");
+    if a.bob_curve {
+        md += "### Robustness: walking gait model, vertical bob fixed\n\n| detector | bob (cm peak) | sweeps | recall | false/sweep |\n|---|---|---|---|---|\n";
+        for d in &dets {
+            for bob_cm in [0.0, 1.0, 2.0, 3.0, 4.0] {
+                let mut rs = suite(HandClass::WalkGait, split, &walking_omegas, &walking_sensors, a.seeds);
+                for r in &mut rs {
+                    r.bob_peak_m = Some(bob_cm / 100.0);
+                }
+                let res = evaluate(&rs, std::slice::from_ref(d)).map_err(anyhow::Error::msg)?;
+                let s = summarise(&res);
+                md += &format!(
+                    "| {} | {bob_cm:.0} | {} | {:.1}% | {:.3} |\n",
+                    d.name,
+                    s.runs,
+                    100.0 * s.recall,
+                    s.false_alarms_per_sweep
+                );
+            }
+        }
+        md += "\n";
+    }
     md += &vcane_eval::report::standard(&results, &names);
     md += "\n### By hazard class\n\n";
     md += &vcane_eval::report::by_class(&results, &names);

@@ -7,18 +7,20 @@ use crate::suite::{RunResult, Summary, summarise};
 
 fn row(label: &str, s: &Summary) -> String {
     format!(
-        "| {label} | {} | {} | {:.1}% | {:.3} | {} | {} | {:.0}% |\n",
+        "| {label} | {} | {} | {:.1}% | {:.3} | {:.3} | {:.3} | {} | {} | {:.0}% |\n",
         s.runs,
         s.hazards,
         100.0 * s.recall,
         s.false_alarms_per_sweep,
+        s.duplicates_per_sweep,
+        s.neutral_per_sweep,
         s.median_delay_jump_samples.map_or("-".into(), |d| format!("{d:.1}")),
         s.median_delay_crease_ms.map_or("-".into(), |d| format!("{d:.0}")),
         100.0 * s.kind_accuracy
     )
 }
 
-const HEADER: &str = "| group | sweeps | hazards | recall | false/sweep | median delay, jumps (samples) | median delay, creases (ms) | kind right |\n|---|---|---|---|---|---|---|---|\n";
+const HEADER: &str = "| group | sweeps | hazards | recall | false/sweep | duplicates/sweep | neutral/sweep | median delay, jumps (samples) | median delay, creases (ms) | kind right |\n|---|---|---|---|---|---|---|---|---|---|\n";
 
 /// A Markdown table grouped by `key`, which gives a sort key and the row's label.
 pub fn table_by<K: Ord>(results: &[RunResult], key: impl Fn(&RunResult) -> (K, String)) -> String {

@@ -496,6 +496,10 @@ pub struct Summary {
     pub median_delay_crease_ms: Option<f64>,
     /// Share of found hazards whose kind was right.
     pub kind_accuracy: f64,
+    /// Extra features on a hazard already found, per sweep (a user feels them as repeats).
+    pub duplicates_per_sweep: f64,
+    /// Features on neutral transitions (gentle creases, lost and regained returns), per sweep.
+    pub neutral_per_sweep: f64,
 }
 
 fn median(v: &mut [f64]) -> Option<f64> {
@@ -515,6 +519,8 @@ pub fn summarise<'a>(results: impl IntoIterator<Item = &'a RunResult>) -> Summar
     for r in results {
         s.runs += 1;
         s.false_alarms += r.score.false_alarms;
+        s.duplicates_per_sweep += r.score.duplicates as f64;
+        s.neutral_per_sweep += r.score.neutral as f64;
         for h in &r.score.hazards {
             s.hazards += 1;
             if h.found {
@@ -532,7 +538,10 @@ pub fn summarise<'a>(results: impl IntoIterator<Item = &'a RunResult>) -> Summar
         }
     }
     s.recall = if s.hazards > 0 { s.found as f64 / s.hazards as f64 } else { 1.0 };
-    s.false_alarms_per_sweep = if s.runs > 0 { s.false_alarms as f64 / s.runs as f64 } else { 0.0 };
+    let per = |v: f64| if s.runs > 0 { v / s.runs as f64 } else { 0.0 };
+    s.false_alarms_per_sweep = per(s.false_alarms as f64);
+    s.duplicates_per_sweep = per(s.duplicates_per_sweep);
+    s.neutral_per_sweep = per(s.neutral_per_sweep);
     s.median_delay_jump_samples = median(&mut dj);
     s.median_delay_crease_ms = median(&mut dc);
     s.kind_accuracy = if s.found > 0 { kind_ok as f64 / s.found as f64 } else { 1.0 };

@@ -60,7 +60,7 @@ impl GaitParams {
         let forward = self.surge_peak_m * (w + p[0] + 0.5 * std::f64::consts::PI).sin();
         // Each component of amplitude A has RMS A/sqrt(2); two of them at A give RMS A.
         let a = self.pitch_rms_rad;
-        let pitch = a * ((w + p[2]).sin() + (0.5 * w + p[3]).sin()) / std::f64::consts::SQRT_2;
+        let pitch = a * ((w + p[2]).sin() + (0.5 * w + p[3]).sin());
         GaitOffset { forward_m: forward, up_m: up, pitch_rad: pitch }
     }
 }

@@ -1,0 +1,56 @@
+//! The README's walking figures are what the code measures: this test runs the same held-out
+//! evaluation as `vcane eval --seeds 2 --hands walk-trace,walk-gait` and checks every row of the
+//! README's table (between the `walking-figures` markers) within its stated tolerance (0.5
+//! points of recall, 0.02 false features per sweep; the run is seeded, so it matches exactly on
+//! any machine up to rounding).
+
+use vcane_eval::detectors::standard_detectors;
+use vcane_eval::suite::{HandClass, SensorClass, Split, evaluate, suite, summarise, traces};
+
+#[test]
+fn readme_walking_figures_match_the_held_out_evaluation() {
+    let readme = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../../README.md")).unwrap();
+    let begin =
+        readme.find("<!-- walking-figures:begin -->").expect("README lacks the walking-figures table");
+    let end = readme.find("<!-- walking-figures:end -->").unwrap();
+    let mut hands = vec![HandClass::WalkGait];
+    match traces().unwrap() {
+        Some(_) => hands.push(HandClass::WalkTrace),
+        None => {
+            assert!(
+                std::env::var("CI").as_deref() != Ok("true"),
+                "CI=true but the hand-imu traces are absent"
+            );
+            eprintln!("SKIPPED: the walking-trace rows (../shared/data/hand-imu is absent)");
+        }
+    }
+    let sensors = [SensorClass::Camera15, SensorClass::Camera30, SensorClass::Lidar100];
+    let runs: Vec<_> =
+        hands.iter().flat_map(|&h| suite(h, Split::HeldOut, &[20.0, 45.0], &sensors, 2)).collect();
+    let dets = standard_detectors();
+    let results = evaluate(&runs, &dets).unwrap();
+    let mut checked = 0;
+    for line in readme[begin..end].lines().filter(|l| l.starts_with("| ") && !l.contains("---")) {
+        let cells: Vec<&str> = line.trim_matches('|').split('|').map(str::trim).collect();
+        let (Some(&det), Some(&hand)) = (cells.first(), cells.get(1)) else { continue };
+        let Some(h) = hands.iter().copied().find(|h| h.name() == hand) else { continue };
+        if !dets.iter().any(|d| d.name == det) {
+            continue;
+        }
+        let recall: f64 = cells[2].trim_end_matches('%').trim().parse().unwrap();
+        let false_per_sweep: f64 = cells[3].parse().unwrap();
+        let s = summarise(results.iter().filter(|r| r.detector == det && r.run.hand == h));
+        assert!(
+            (100.0 * s.recall - recall).abs() <= 0.5,
+            "{det} / {hand}: recall {:.1} % vs README {recall}",
+            100.0 * s.recall
+        );
+        assert!(
+            (s.false_alarms_per_sweep - false_per_sweep).abs() <= 0.02,
+            "{det} / {hand}: {:.3} false per sweep vs README {false_per_sweep}",
+            s.false_alarms_per_sweep
+        );
+        checked += 1;
+    }
+    assert!(checked >= 4, "only {checked} README rows checked");
+}
