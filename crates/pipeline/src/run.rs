@@ -174,6 +174,16 @@ fn latency(stage: &str, mut v: Vec<f64>) -> Latency {
     }
 }
 
+/// Replace the tracker by the configured one with or without the pointing angle (a new track).
+fn switch_tracker(
+    tracker: &mut vcane_core::track::Tracker<vcane_core::track::AnyModel>,
+    config: &Config,
+    with_pitch: bool,
+) -> Result<(), String> {
+    *tracker = config.tracker(with_pitch)?;
+    Ok(())
+}
+
 fn event_name(e: Event) -> &'static str {
     vcane_io::actuator::pattern_name(e)
 }
@@ -359,12 +369,9 @@ pub fn run(
                 send(t, Msg::Trigger(Event::Fault));
                 if pitch_ok {
                     pitch_ok = false;
-                    match config.tracker(false) {
-                        Ok(t) => tracker = t,
-                        Err(e) => {
-                            report.error.get_or_insert(e);
-                            break;
-                        }
+                    if let Err(e) = switch_tracker(&mut tracker, config, false) {
+                        report.error.get_or_insert(e);
+                        break;
                     }
                 }
             }
@@ -374,12 +381,9 @@ pub fn run(
                 send(t, Msg::Recovered);
                 if has_pitch && !pitch_ok {
                     pitch_ok = true;
-                    match config.tracker(true) {
-                        Ok(t) => tracker = t,
-                        Err(e) => {
-                            report.error.get_or_insert(e);
-                            break;
-                        }
+                    if let Err(e) = switch_tracker(&mut tracker, config, true) {
+                        report.error.get_or_insert(e);
+                        break;
                     }
                 }
             }
