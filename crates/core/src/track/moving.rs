@@ -50,8 +50,12 @@ pub struct MovingConfig {
     pub plane_noise: f64,
     /// Noise of the pitch readings, radians.
     pub pitch_sigma_rad: f64,
-    /// Standard deviation of the forward walking speed while no wall has shown it, m/s.
-    pub speed_sigma_m_s: f64,
+    /// Forward walking speed while no wall has shown it, m/s: its mean (a person standing or
+    /// walking at up to 1.5 m/s, never backwards) and standard deviation.
+    pub forward_speed_prior_m_s: (f64, f64),
+    /// Standard deviation of a new surface's direction about the nearest axis (a floor or a wall),
+    /// radians: the built world is mostly level and plumb. 0 disables the prior.
+    pub axis_prior_sigma_rad: f64,
     /// Standard deviation of the vertical speed between tracks, m/s: the bob's, for
     /// [`Motion::Gait`]; what integrating the accelerometer leaves, for [`Motion::Accel`].
     pub vertical_speed_sigma_m_s: f64,
@@ -128,8 +132,9 @@ impl Velocity {
         self.v[1] *= libm::exp(-dt / VERTICAL_LEAK_S);
         // A learned forward speed is forgotten: it fades and its uncertainty grows back.
         let k = libm::exp(-dt / FORWARD_MEMORY_S);
-        self.v[0] *= k;
-        self.sigma[0] = cfg.speed_sigma_m_s - (cfg.speed_sigma_m_s - self.sigma[0]) * k;
+        let (mean, sigma) = cfg.forward_speed_prior_m_s;
+        self.v[0] = mean + (self.v[0] - mean) * k;
+        self.sigma[0] = sigma - (sigma - self.sigma[0]) * k;
         self.sigma[1] = cfg.vertical_speed_sigma_m_s;
     }
 
@@ -176,8 +181,8 @@ impl MovingPivot {
             pending: None,
             carried,
             vel: Velocity {
-                v: [0.0; 2],
-                sigma: [cfg.speed_sigma_m_s, cfg.vertical_speed_sigma_m_s],
+                v: [cfg.forward_speed_prior_m_s.0, 0.0],
+                sigma: [cfg.forward_speed_prior_m_s.1, cfg.vertical_speed_sigma_m_s],
                 t_s: None,
             },
         }
@@ -262,6 +267,27 @@ impl MovingPivot {
         Some((h, Vector4::new(-dh_dtheta, sec, 0.0, dc), dh_dtheta))
     }
 
+    /// Pull a new surface's direction towards the nearest axis (floor, wall, ceiling) when it is
+    /// within three prior sigmas of it: one Kalman update with a pseudo-measurement of `psi`.
+    fn axis_prior(&mut self) {
+        let sigma = self.cfg.axis_prior_sigma_rad;
+        if !(sigma > 0.0) {
+            return;
+        }
+        let quarter = core::f64::consts::FRAC_PI_2;
+        let axis = libm::round(self.x[0] / quarter) * quarter;
+        let d = self.x[0] - axis;
+        if libm::fabs(d) > 3.0 * sigma {
+            return;
+        }
+        let ph = self.p.column(0).into_owned();
+        let s = ph[0] + sigma * sigma;
+        let k = ph / s;
+        self.x -= k * d;
+        let p = self.p - k * ph.transpose();
+        self.p = 0.5 * (p + p.transpose());
+    }
+
     /// Start a track from two samples: the line through their points, with the motion between
     /// them counted as extra noise on the first.
     fn start(&mut self, first: (f64, f64, f64, f64), theta: f64, z_m: f64, r_m2: f64) -> bool {
@@ -316,6 +342,7 @@ impl MovingPivot {
         }
         self.x = Vector4::new(psi, rho, w0, self.carried.0);
         self.p = p;
+        self.axis_prior();
         self.t_s = self.next.0;
         self.last_accel = self.next.1;
         self.last_theta = theta;
@@ -407,7 +434,8 @@ mod tests {
             gait_density_m2_s3: 1.0,
             plane_noise: 0.0,
             pitch_sigma_rad: 0.0,
-            speed_sigma_m_s: 0.5,
+            forward_speed_prior_m_s: (0.0, 0.5),
+            axis_prior_sigma_rad: 0.0,
             vertical_speed_sigma_m_s: 0.1,
             offset_prior_m: (0.1, 0.05),
             bias_sigma_m_s2: 0.05,
@@ -471,6 +499,22 @@ mod tests {
         // The offset is carried into the next track.
         m.reset();
         assert!((m.offset_forward_m() - learned).abs() < 1e-12);
+    }
+
+    #[test]
+    fn a_new_surface_is_pulled_towards_level_or_plumb_but_a_ramp_is_left_alone() {
+        let mut c = cfg(Motion::Gait);
+        c.axis_prior_sigma_rad = 0.15;
+        let mut m = MovingPivot::new(c);
+        m.p = Matrix4::identity() * 0.04;
+        m.x = Vector4::new(-std::f64::consts::FRAC_PI_2 + 0.1, 1.0, 0.0, 0.1);
+        m.axis_prior();
+        let pulled = m.x[0] + std::f64::consts::FRAC_PI_2;
+        assert!(pulled > 0.0 && pulled < 0.1 * 0.7, "{pulled}");
+        // Farther than three sigmas from any axis: untouched.
+        m.x[0] = -std::f64::consts::FRAC_PI_4;
+        m.axis_prior();
+        assert_eq!(m.x[0], -std::f64::consts::FRAC_PI_4);
     }
 
     #[test]

@@ -39,9 +39,15 @@ pub const WALK_ACCEL_DENSITY: f64 = 0.02;
 /// bob at 1.9 Hz accelerates at about 3.4 m/s^2 RMS.
 pub const WALK_GAIT_DENSITY: f64 = 0.4;
 
-/// Speed of the device along a new surface's normal before the track has seen it, m/s: a walk
-/// towards a wall at up to 1.5 m/s.
-pub const WALK_SPEED_SIGMA_M_S: f64 = 1.5;
+/// Forward speed of the device before a wall has shown it, m/s: the middle of standing still
+/// and walking at up to 1.5 m/s (never backwards), with [`WALK_SPEED_SIGMA_M_S`].
+pub const WALK_FORWARD_SPEED_M_S: f64 = 0.6;
+
+/// Uncertainty of that forward speed, m/s.
+pub const WALK_SPEED_SIGMA_M_S: f64 = 0.6;
+
+/// A new surface's direction about the nearest axis (level floors, plumb walls), radians.
+pub const AXIS_PRIOR_SIGMA_RAD: f64 = 0.15;
 
 /// Vertical speed of the device between tracks when the accelerometer's integral gives it, m/s.
 pub const WALK_VERTICAL_SPEED_SIGMA_ACCEL_M_S: f64 = 0.1;
@@ -154,7 +160,8 @@ pub fn tracker(s: &Settings) -> Tracker<AnyModel> {
             gait_density_m2_s3: WALK_GAIT_DENSITY,
             plane_noise: s.process_noise,
             pitch_sigma_rad: s.pitch_sigma_rad,
-            speed_sigma_m_s: WALK_SPEED_SIGMA_M_S,
+            forward_speed_prior_m_s: (WALK_FORWARD_SPEED_M_S, WALK_SPEED_SIGMA_M_S),
+            axis_prior_sigma_rad: AXIS_PRIOR_SIGMA_RAD,
             vertical_speed_sigma_m_s: if s.model == ModelKind::PitchAccel {
                 WALK_VERTICAL_SPEED_SIGMA_ACCEL_M_S
             } else {
