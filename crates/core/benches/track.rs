@@ -38,9 +38,30 @@ fn cfg(rule: DecisionRule) -> TrackerConfig {
 fn bench(c: &mut Criterion) {
     let samples = profile(10_000);
     let no_pitch: Vec<RangeSample> = samples.iter().map(|s| RangeSample { pitch_rad: None, ..*s }).collect();
+    // A walking hand's bob in the acceleration (2 cm at 1.9 Hz), for the pitch+accel model.
+    let with_accel: Vec<RangeSample> = samples
+        .iter()
+        .map(|s| {
+            let w = std::f64::consts::TAU * 1.9;
+            s.with_accel([0.0, -0.02 * w * w * (w * s.t_s).sin()])
+        })
+        .collect();
+    let tuned_model = |model| {
+        *tuned::tracker(&tuned::Settings {
+            model,
+            rule: DecisionRule::Confirm,
+            gate_probability: 0.985,
+            process_noise: tuned::PLANE_NOISE,
+            turn_jerk: 0.0,
+            offset_forward_m: 0.13,
+            noise: ObservationNoise::Constant { sigma_m: 0.01, relative: 0.005 },
+            pitch_sigma_rad: tuned::PITCH_SIGMA_RAD,
+        })
+        .model()
+    };
     let mut g = c.benchmark_group("tracker per sample");
     g.throughput(Throughput::Elements(samples.len() as u64));
-    let cases: [(&str, AnyModel, DecisionRule, &[RangeSample]); 4] = [
+    let cases: [(&str, AnyModel, DecisionRule, &[RangeSample]); 6] = [
         (
             "paper (gamma-free, first failure)",
             AnyModel::GammaFree(GammaFree::new(0.0, 0.0)),
@@ -70,6 +91,18 @@ fn bench(c: &mut Criterion) {
             AnyModel::KnownAngle(KnownAngle::new(0.0, 0.0, 0.002, 0.0)),
             DecisionRule::Confirm,
             &samples,
+        ),
+        (
+            "pitch-gait+confirm (moving pivot)",
+            tuned_model(tuned::ModelKind::PitchGait),
+            DecisionRule::Confirm,
+            &samples,
+        ),
+        (
+            "pitch-accel+confirm (moving pivot)",
+            tuned_model(tuned::ModelKind::PitchAccel),
+            DecisionRule::Confirm,
+            &with_accel,
         ),
     ];
     for (name, model, rule, input) in cases {

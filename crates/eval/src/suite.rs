@@ -138,17 +138,34 @@ impl Split {
     }
 }
 
-/// Where the real walking traces are: `$VCANE_DATA/hand-imu`, else `../shared/data/hand-imu`
-/// from the working folder or from the workspace.
-pub fn hand_imu_dir() -> Option<std::path::PathBuf> {
+/// Where a folder of the real recorded data is: `$VCANE_DATA/<sub>`, else
+/// `../shared/data/<sub>` from the working folder or from the workspace.
+pub fn shared_data_dir(sub: &str) -> Option<std::path::PathBuf> {
     let mut candidates = Vec::new();
     if let Ok(d) = std::env::var("VCANE_DATA") {
-        candidates.push(std::path::PathBuf::from(d).join("hand-imu"));
+        candidates.push(std::path::PathBuf::from(d).join(sub));
     }
-    candidates.push(std::path::PathBuf::from("../shared/data/hand-imu"));
+    candidates.push(std::path::PathBuf::from("../shared/data").join(sub));
     candidates
-        .push(std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/data/hand-imu"));
+        .push(std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/data").join(sub));
     candidates.into_iter().find(|p| p.is_dir())
+}
+
+/// For tests on real data: the folder, or `None` after a visible message when it is absent;
+/// a panic when it is absent under `CI=true` (CI always has the data, so a test there must not
+/// pass by skipping).
+pub fn shared_data_for_test(sub: &str) -> Option<std::path::PathBuf> {
+    let found = shared_data_dir(sub);
+    if found.is_none() {
+        assert!(std::env::var("CI").as_deref() != Ok("true"), "CI=true but ../shared/data/{sub} is absent");
+        eprintln!("SKIPPED: ../shared/data/{sub} is absent");
+    }
+    found
+}
+
+/// Where the real walking traces are (see [`shared_data_dir`]).
+pub fn hand_imu_dir() -> Option<std::path::PathBuf> {
+    shared_data_dir("hand-imu")
 }
 
 /// The real traces, loaded once (`None` when the folder is absent).

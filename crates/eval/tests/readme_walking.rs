@@ -17,6 +17,7 @@ fn readme_walking_figures_match_the_held_out_evaluation() {
     match traces().unwrap() {
         Some(_) => hands.push(HandClass::WalkTrace),
         None => {
+            // Same rule as `shared_data_for_test`, kept here to name the rows skipped.
             assert!(
                 std::env::var("CI").as_deref() != Ok("true"),
                 "CI=true but the hand-imu traces are absent"

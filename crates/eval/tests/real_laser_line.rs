@@ -1,6 +1,6 @@
 //! Real line-laser photographs (`../shared/data/laser-line/`, see its README): on/off pairs from
 //! a Raspberry Pi camera with a red line laser 22.5 mm from it, and a calibration table.
-//! Skips with a message when the data folder is absent.
+//! Skips with a message when the data folder is absent (fails under `CI=true`).
 //!
 //! Measured (2026-12-13, `cargo test --release -p vcane-eval --test real_laser_line --
 //! --nocapture`): on the on/off differences (red-minus-green-and-blue channel) the line is found
@@ -18,13 +18,7 @@ use vcane_core::spot::stripe::{StripeConfig, StripeModel, find_in_column_with};
 use vcane_io::frames::{Channel, read_frame};
 
 fn data_dir() -> Option<PathBuf> {
-    let d = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/data/laser-line");
-    if d.is_dir() {
-        Some(d)
-    } else {
-        eprintln!("skipping: {} is absent", d.display());
-        None
-    }
+    vcane_eval::suite::shared_data_for_test("laser-line")
 }
 
 /// `readings` and `distances` of calibrate.yml (a tiny reader: the format is two known keys).

@@ -1,6 +1,6 @@
 //! Real 2-D laser scans (`../shared/data/scans/`, see its README): with the known-angle model,
 //! the tracker's residuals on straight walls stay near the sensor noise and its detections fall
-//! at corners and jumps. Skips with a message when the data folder is absent.
+//! at corners and jumps. Skips with a message when the data folder is absent (fails under `CI=true`).
 //!
 //! Asserted (measured on 2026-12-13, `cargo test --release -p vcane-eval --test real_scans --
 //! --nocapture`): RMS normalised innovation on tracked beams below 1.6 (measured 0.73 Intel,
@@ -17,13 +17,7 @@ use vcane_core::track::tuned::{self, ModelKind};
 use vcane_core::track::{ObservationNoise, Status};
 
 fn data_dir() -> Option<PathBuf> {
-    let d = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/data/scans");
-    if d.is_dir() {
-        Some(d)
-    } else {
-        eprintln!("skipping: {} is absent", d.display());
-        None
-    }
+    vcane_eval::suite::shared_data_for_test("scans")
 }
 
 /// SICK LMS: about 1 cm, plus the log's 1 cm rounding.

@@ -27,7 +27,7 @@ pub mod tuned;
 
 pub use gamma_free::{GammaFree, eq10, eq10_jacobian};
 pub use known_angle::KnownAngle;
-pub use moving::{MovingConfig, MovingPivot};
+pub use moving::{GaitBank, MovingConfig, MovingPivot};
 pub use noise::ObservationNoise;
 pub use range_only::RangeOnly;
 
@@ -77,6 +77,8 @@ pub enum AnyModel {
     RangeOnly(RangeOnly),
     /// The known-angle model over a moving pivot (a walking hand).
     Moving(MovingPivot),
+    /// Pitch only: a still and a walking moving-pivot model, the more probable one deciding.
+    GaitBank(GaitBank),
 }
 
 macro_rules! dispatch {
@@ -86,6 +88,7 @@ macro_rules! dispatch {
             AnyModel::KnownAngle($m) => $e,
             AnyModel::RangeOnly($m) => $e,
             AnyModel::Moving($m) => $e,
+            AnyModel::GaitBank($m) => $e,
         }
     };
 }

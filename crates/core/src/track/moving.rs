@@ -423,6 +423,114 @@ impl PlaneModel for MovingPivot {
     }
 }
 
+/// Probability that a hand that was walking (or still) at one sample is so at the next: the
+/// bank's Markov switch, per sample.
+const STAY: f64 = 0.98;
+
+/// The walking model predicts unless the still one is at least this much more probable than
+/// it (`vcane eval --split tune`: the tighter still model, chosen at even odds, fires on every
+/// bob it has not yet been outvoted on; chosen at 0.8 it keeps 86 % recall on a still hand and
+/// adds little to a walker's false alarms).
+const WALK_DECIDES: f64 = 0.2;
+
+/// Pitch only, for a hand that may walk or stand: two moving-pivot models, one for a still
+/// wrist and one for the gait, and the probability that the hand walks (an interacting-models
+/// filter reduced to its decision: the walking model predicts unless the still one is clearly
+/// more probable ([`WALK_DECIDES`]), both are corrected, and
+/// the probability is carried from one track to the next, as walking is).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct GaitBank {
+    still: MovingPivot,
+    walk: MovingPivot,
+    p_walk: f64,
+    pending: Option<(Option<Prediction>, Option<Prediction>)>,
+}
+
+impl GaitBank {
+    /// A bank of `still` and `walk` (both [`Motion::Gait`] models with different gait sizes).
+    pub fn new(still: MovingConfig, walk: MovingConfig) -> Self {
+        GaitBank { still: MovingPivot::new(still), walk: MovingPivot::new(walk), p_walk: 0.5, pending: None }
+    }
+
+    /// The probability that the hand walks.
+    pub fn p_walk(&self) -> f64 {
+        self.p_walk
+    }
+
+    fn prior(&self) -> f64 {
+        self.p_walk * STAY + (1.0 - self.p_walk) * (1.0 - STAY)
+    }
+}
+
+/// Gaussian likelihood of `z` for a prediction plus observation variance `r`.
+fn likelihood(p: &Prediction, z: f64, r: f64) -> f64 {
+    let s = p.variance_m2 + r;
+    let e = z - p.range_m;
+    libm::exp(-0.5 * e * e / s) / libm::sqrt(s)
+}
+
+impl PlaneModel for GaitBank {
+    fn reset(&mut self) {
+        self.still.reset();
+        self.walk.reset();
+        self.pending = None;
+    }
+
+    fn ready(&self) -> bool {
+        self.still.ready() && self.walk.ready()
+    }
+
+    fn init(&mut self, pitch_rad: Option<f64>, z_m: f64, r_m2: f64) {
+        self.still.init(pitch_rad, z_m, r_m2);
+        self.walk.init(pitch_rad, z_m, r_m2);
+    }
+
+    fn predict(&mut self, pitch_rad: Option<f64>) -> Option<Prediction> {
+        let (a, b) = (self.still.predict(pitch_rad), self.walk.predict(pitch_rad));
+        self.pending = Some((a, b));
+        match (a, b) {
+            (Some(a), Some(b)) => Some(if self.prior() > WALK_DECIDES { b } else { a }),
+            (a, b) => a.or(b),
+        }
+    }
+
+    fn correct(&mut self, z_m: f64, r_m2: f64) -> f64 {
+        let prior = self.prior();
+        let Some((a, b)) = self.pending.take() else { return z_m };
+        if let (Some(a), Some(b)) = (a, b) {
+            let (ls, lw) = (likelihood(&a, z_m, r_m2), likelihood(&b, z_m, r_m2));
+            let num = prior * lw;
+            let den = num + (1.0 - prior) * ls;
+            // Keep both hypotheses alive: a probability never quite reaches 0 or 1.
+            self.p_walk = if den > 0.0 { (num / den).clamp(0.01, 0.99) } else { prior };
+        }
+        let fs = if a.is_some() { Some(self.still.correct(z_m, r_m2)) } else { None };
+        let fw = if b.is_some() { Some(self.walk.correct(z_m, r_m2)) } else { None };
+        match (fs, fw) {
+            (Some(s), Some(w)) => {
+                if self.p_walk > WALK_DECIDES {
+                    w
+                } else {
+                    s
+                }
+            }
+            (s, w) => s.or(w).unwrap_or(z_m),
+        }
+    }
+
+    fn coast(&mut self) {
+        self.p_walk = self.prior();
+        self.pending = None;
+        self.still.coast();
+        self.walk.coast();
+    }
+
+    fn at_sample(&mut self, index: u64, t_s: f64, accel_m_s2: Option<[f64; 2]>) {
+        self.still.at_sample(index, t_s, accel_m_s2);
+        self.walk.at_sample(index, t_s, accel_m_s2);
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -515,6 +623,33 @@ mod tests {
         m.x[0] = -std::f64::consts::FRAC_PI_4;
         m.axis_prior();
         assert_eq!(m.x[0], -std::f64::consts::FRAC_PI_4);
+    }
+
+    /// The bank's belief after sweeping a floor under a wrist bobbing `amp_m` at 1.9 Hz.
+    fn p_walk_after(amp_m: f64) -> f64 {
+        let walk =
+            MovingConfig { accel_density_m2_s3: 0.4, vertical_speed_sigma_m_s: 0.35, ..cfg(Motion::Gait) };
+        let still = MovingConfig { accel_density_m2_s3: 0.005, vertical_speed_sigma_m_s: 0.05, ..walk };
+        let mut b = GaitBank::new(still, walk);
+        let w = std::f64::consts::TAU * 1.9;
+        for i in 0..60 {
+            let t = i as f64 / 30.0;
+            let theta = -1.3 + 0.4 * t;
+            let z = floor_range(1.0 + amp_m * (w * t).cos(), 0.1, theta);
+            b.at_sample(i, t, None);
+            if !b.ready() {
+                b.init(Some(theta), z, 1e-6);
+            } else if b.predict(Some(theta)).is_some() {
+                b.correct(z, 1e-6);
+            }
+        }
+        b.p_walk()
+    }
+
+    #[test]
+    fn the_bank_tells_a_walking_hand_from_a_still_one() {
+        assert!(p_walk_after(0.0) < 0.2, "{}", p_walk_after(0.0));
+        assert!(p_walk_after(0.03) > 0.8, "{}", p_walk_after(0.03));
     }
 
     #[test]

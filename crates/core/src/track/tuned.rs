@@ -2,7 +2,7 @@
 //! rule and a gate into a ready [`Tracker`], shared by the evaluation, `vcane detect` and the
 //! live pipeline (so that what is measured is what runs).
 
-use super::moving::{Motion, MovingConfig, MovingPivot};
+use super::moving::{GaitBank, Motion, MovingConfig, MovingPivot};
 use super::{
     AnyModel, Cusum, DecisionRule, GammaFree, KnownAngle, ObservationNoise, RangeOnly, Tracker, TrackerConfig,
 };
@@ -19,7 +19,7 @@ pub enum ModelKind {
     RangeOnly,
     /// Pitch and the optical centre's acceleration, over a moving (walking) pivot.
     PitchAccel,
-    /// Pitch only, over a moving pivot whose motion follows the gait's dynamics.
+    /// Pitch only, over a moving pivot: a bank of a still and a walking wrist ([`GaitBank`]).
     PitchGait,
 }
 
@@ -55,6 +55,13 @@ pub const WALK_VERTICAL_SPEED_SIGMA_ACCEL_M_S: f64 = 0.1;
 /// Vertical speed of the device between tracks from pitch alone, m/s: a 2.4 cm RMS bob at
 /// 1.9 Hz moves at about 0.3 m/s RMS.
 pub const WALK_VERTICAL_SPEED_SIGMA_GAIT_M_S: f64 = 0.35;
+
+/// The still hand of the pitch-only bank ([`GaitBank`]): its wrist's unmodelled acceleration,
+/// m^2/s^3 (a hand held still, or a steady rig).
+pub const STILL_DENSITY: f64 = 0.005;
+
+/// The still hand's speed between tracks, m/s.
+pub const STILL_SPEED_SIGMA_M_S: f64 = 0.05;
 
 /// Uncertainty of the sensor's forward offset from the wrist before it is learned, metres.
 pub const OFFSET_SIGMA_M: f64 = 0.05;
@@ -136,6 +143,27 @@ pub struct Settings {
     pub pitch_sigma_rad: f64,
 }
 
+/// The moving-pivot model's tuning for a model kind (`PitchAccel` or `PitchGait`).
+fn moving_config(s: &Settings) -> MovingConfig {
+    let accel = s.model == ModelKind::PitchAccel;
+    MovingConfig {
+        motion: if accel { Motion::Accel } else { Motion::Gait },
+        accel_density_m2_s3: if accel { WALK_ACCEL_DENSITY } else { WALK_GAIT_DENSITY },
+        gait_density_m2_s3: WALK_GAIT_DENSITY,
+        plane_noise: s.process_noise,
+        pitch_sigma_rad: s.pitch_sigma_rad,
+        forward_speed_prior_m_s: (WALK_FORWARD_SPEED_M_S, WALK_SPEED_SIGMA_M_S),
+        axis_prior_sigma_rad: AXIS_PRIOR_SIGMA_RAD,
+        vertical_speed_sigma_m_s: if accel {
+            WALK_VERTICAL_SPEED_SIGMA_ACCEL_M_S
+        } else {
+            WALK_VERTICAL_SPEED_SIGMA_GAIT_M_S
+        },
+        offset_prior_m: (s.offset_forward_m, OFFSET_SIGMA_M),
+        bias_sigma_m_s2: ACCEL_BIAS_SIGMA_M_S2,
+    }
+}
+
 /// A tracker.
 pub fn tracker(s: &Settings) -> Tracker<AnyModel> {
     let m = match s.model {
@@ -150,26 +178,17 @@ pub fn tracker(s: &Settings) -> Tracker<AnyModel> {
             RANGE_ONLY_FIRST_SPEED_RAD_S,
             s.turn_jerk,
         )),
-        ModelKind::PitchAccel | ModelKind::PitchGait => AnyModel::Moving(MovingPivot::new(MovingConfig {
-            motion: if s.model == ModelKind::PitchAccel { Motion::Accel } else { Motion::Gait },
-            accel_density_m2_s3: if s.model == ModelKind::PitchAccel {
-                WALK_ACCEL_DENSITY
-            } else {
-                WALK_GAIT_DENSITY
-            },
-            gait_density_m2_s3: WALK_GAIT_DENSITY,
-            plane_noise: s.process_noise,
-            pitch_sigma_rad: s.pitch_sigma_rad,
-            forward_speed_prior_m_s: (WALK_FORWARD_SPEED_M_S, WALK_SPEED_SIGMA_M_S),
-            axis_prior_sigma_rad: AXIS_PRIOR_SIGMA_RAD,
-            vertical_speed_sigma_m_s: if s.model == ModelKind::PitchAccel {
-                WALK_VERTICAL_SPEED_SIGMA_ACCEL_M_S
-            } else {
-                WALK_VERTICAL_SPEED_SIGMA_GAIT_M_S
-            },
-            offset_prior_m: (s.offset_forward_m, OFFSET_SIGMA_M),
-            bias_sigma_m_s2: ACCEL_BIAS_SIGMA_M_S2,
-        })),
+        ModelKind::PitchAccel => AnyModel::Moving(MovingPivot::new(moving_config(s))),
+        ModelKind::PitchGait => {
+            let walk = moving_config(s);
+            let still = MovingConfig {
+                accel_density_m2_s3: STILL_DENSITY,
+                vertical_speed_sigma_m_s: STILL_SPEED_SIGMA_M_S,
+                forward_speed_prior_m_s: (0.0, STILL_SPEED_SIGMA_M_S),
+                ..walk
+            };
+            AnyModel::GaitBank(GaitBank::new(still, walk))
+        }
     };
     Tracker::new(
         m,
