@@ -116,8 +116,8 @@ struct Velocity {
 const VERTICAL_LEAK_S: f64 = 1.0;
 /// Time constant over which a forward speed learned from a wall is forgotten, seconds.
 const FORWARD_MEMORY_S: f64 = 3.0;
-/// Uncertainty of a forward speed learned from a wall, m/s.
-const LEARNED_SPEED_SIGMA_M_S: f64 = 0.2;
+/// Smallest uncertainty of a forward speed learned from a wall, m/s (the walking speed varies).
+const LEARNED_SPEED_SIGMA_M_S: f64 = 0.1;
 
 impl Velocity {
     fn advance(&mut self, t_s: f64, accel: Option<[f64; 2]>, cfg: &MovingConfig) {
@@ -146,10 +146,16 @@ impl Velocity {
     }
 
     /// What a finished track said: speed `w` along normal `n` (mostly horizontal or vertical).
-    fn learn(&mut self, n: (f64, f64), w: f64) {
+    /// `sigma_w` is the track's own uncertainty of `w`: a short track that never learned the
+    /// speed must not hand on a confident guess (each wrong guess would end the next track early
+    /// and teach the one after it the same mistake).
+    fn learn(&mut self, n: (f64, f64), w: f64, sigma_w: f64) {
         if libm::fabs(n.0) > 0.8 {
-            self.v[0] = -w / n.0;
-            self.sigma[0] = LEARNED_SPEED_SIGMA_M_S;
+            let sigma = (sigma_w / libm::fabs(n.0)).max(LEARNED_SPEED_SIGMA_M_S);
+            if sigma < self.sigma[0] {
+                self.v[0] = -w / n.0;
+                self.sigma[0] = sigma;
+            }
         } else if libm::fabs(n.1) > 0.8 {
             self.v[1] = -w / n.1;
         }
@@ -158,6 +164,10 @@ impl Velocity {
 
 /// Cosine of the beam's angle to the normal below which the surface counts as missed (87 deg).
 const MIN_COS: f64 = 0.05;
+/// A track starts once the two readings' points are this many noise sigmas apart...
+const START_CHORD_SIGMAS: f64 = 1.5;
+/// ...or after this long, seconds.
+const MAX_START_WAIT_S: f64 = 0.15;
 /// Longest time step propagated at once, seconds (a longer gap restarts the track anyway).
 const MAX_DT_S: f64 = 0.5;
 
@@ -354,7 +364,8 @@ impl MovingPivot {
 impl PlaneModel for MovingPivot {
     fn reset(&mut self) {
         if self.ready {
-            self.vel.learn((libm::cos(self.x[0]), libm::sin(self.x[0])), self.x[2]);
+            let n = (libm::cos(self.x[0]), libm::sin(self.x[0]));
+            self.vel.learn(n, self.x[2], libm::sqrt(self.p[(2, 2)].max(0.0)));
             // Carry the offset (a property of the hand, not of the surface); a bias along the
             // old normal says little about the next one.
             self.carried = match self.cfg.motion {
@@ -377,6 +388,19 @@ impl PlaneModel for MovingPivot {
     fn init(&mut self, pitch_rad: Option<f64>, z_m: f64, r_m2: f64) {
         let Some(theta) = pitch_rad else { return };
         let here = (theta, z_m, r_m2, self.next.0);
+        // Two readings a few milliseconds apart fix nothing (at 100 Hz their points lie closer
+        // than the noise): wait until the beam has swept a chord several noise sigmas long, or
+        // for at most `MAX_START_WAIT_S`.
+        if let Some((t1, z1, r1, time1)) = self.first {
+            let chord = 0.5 * (z1 + z_m) * libm::fabs(theta - t1);
+            let waited = self.next.0 - time1;
+            if chord < START_CHORD_SIGMAS * libm::sqrt(r1 + r_m2)
+                && waited < MAX_START_WAIT_S
+                && waited >= 0.0
+            {
+                return;
+            }
+        }
         let started = self.first.is_some_and(|first| self.start(first, theta, z_m, r_m2));
         self.first = if started { None } else { Some(here) };
     }
