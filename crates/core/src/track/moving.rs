@@ -394,9 +394,7 @@ impl PlaneModel for MovingPivot {
         if let Some((t1, z1, r1, time1)) = self.first {
             let chord = 0.5 * (z1 + z_m) * libm::fabs(theta - t1);
             let waited = self.next.0 - time1;
-            if chord < START_CHORD_SIGMAS * libm::sqrt(r1 + r_m2)
-                && waited < MAX_START_WAIT_S
-                && waited >= 0.0
+            if chord < START_CHORD_SIGMAS * libm::sqrt(r1 + r_m2) && (0.0..MAX_START_WAIT_S).contains(&waited)
             {
                 return;
             }
