@@ -455,8 +455,8 @@ const STAY: f64 = 0.98;
 /// adds little to a walker's false alarms).
 const WALK_DECIDES: f64 = 0.2;
 
-/// Pitch only, for a hand that may walk or stand: two moving-pivot models, one for a still
-/// wrist and one for the gait, and the probability that the hand walks (an interacting-models
+/// For a hand that may walk or stand: two moving-pivot models of one kind (pitch only, or pitch
+/// and acceleration), one for a still hand and one for the gait, and the probability that the hand walks (an interacting-models
 /// filter reduced to its decision: the walking model predicts unless the still one is clearly
 /// more probable ([`WALK_DECIDES`]), both are corrected, and
 /// the probability is carried from one track to the next, as walking is).
@@ -469,7 +469,7 @@ pub struct GaitBank {
 }
 
 impl GaitBank {
-    /// A bank of `still` and `walk` (both [`Motion::Gait`] models with different gait sizes).
+    /// A bank of `still` and `walk` (models of the same [`Motion`] with different gait sizes).
     pub fn new(still: MovingConfig, walk: MovingConfig) -> Self {
         GaitBank { still: MovingPivot::new(still), walk: MovingPivot::new(walk), p_walk: 0.5, pending: None }
     }

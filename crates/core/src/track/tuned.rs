@@ -2,7 +2,7 @@
 //! rule and a gate into a ready [`Tracker`], shared by the evaluation, `vcane detect` and the
 //! live pipeline (so that what is measured is what runs).
 
-use super::moving::{GaitBank, Motion, MovingConfig, MovingPivot};
+use super::moving::{GaitBank, Motion, MovingConfig};
 use super::{
     AnyModel, Cusum, DecisionRule, GammaFree, KnownAngle, ObservationNoise, RangeOnly, Tracker, TrackerConfig,
 };
@@ -17,7 +17,8 @@ pub enum ModelKind {
     KnownAngle,
     /// Range only, with angle, rate and tremor modelled.
     RangeOnly,
-    /// Pitch and the optical centre's acceleration, over a moving (walking) pivot.
+    /// Pitch and the optical centre's acceleration, over a moving pivot: a bank of a still and a
+    /// walking hand ([`GaitBank`]).
     PitchAccel,
     /// Pitch only, over a moving pivot: a bank of a still and a walking wrist ([`GaitBank`]).
     PitchGait,
@@ -59,6 +60,10 @@ pub const WALK_VERTICAL_SPEED_SIGMA_GAIT_M_S: f64 = 0.35;
 /// The still hand of the pitch-only bank ([`GaitBank`]): its wrist's unmodelled acceleration,
 /// m^2/s^3 (a hand held still, or a steady rig).
 pub const STILL_DENSITY: f64 = 0.005;
+
+/// The same with the accelerometer: what is left unexplained of a still hand's motion, m^2/s^3
+/// (`vcane eval --split tune`: the bank takes the paper's slow pivot from 68 % to 89 % recall).
+pub const STILL_ACCEL_DENSITY: f64 = 0.001;
 
 /// The still hand's speed between tracks, m/s.
 pub const STILL_SPEED_SIGMA_M_S: f64 = 0.05;
@@ -178,11 +183,14 @@ pub fn tracker(s: &Settings) -> Tracker<AnyModel> {
             RANGE_ONLY_FIRST_SPEED_RAD_S,
             s.turn_jerk,
         )),
-        ModelKind::PitchAccel => AnyModel::Moving(MovingPivot::new(moving_config(s))),
-        ModelKind::PitchGait => {
+        ModelKind::PitchAccel | ModelKind::PitchGait => {
             let walk = moving_config(s);
             let still = MovingConfig {
-                accel_density_m2_s3: STILL_DENSITY,
+                accel_density_m2_s3: if s.model == ModelKind::PitchAccel {
+                    STILL_ACCEL_DENSITY
+                } else {
+                    STILL_DENSITY
+                },
                 vertical_speed_sigma_m_s: STILL_SPEED_SIGMA_M_S,
                 forward_speed_prior_m_s: (0.0, STILL_SPEED_SIGMA_M_S),
                 ..walk
