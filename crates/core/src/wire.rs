@@ -124,19 +124,58 @@ pub struct ParserStats {
     pub invalid: u64,
 }
 
+/// The byte-level half of the streaming parsers here: collects fixed-size frames that start
+/// with two `header` bytes, counting the bytes skipped while looking for a header. No
+/// allocation. (What a complete candidate is worth, and how to resynchronise after a bad one,
+/// is the parser's business.)
+#[derive(Clone, Copy, Debug)]
+pub struct Framer<const N: usize> {
+    header: u8,
+    buf: [u8; N],
+    len: usize,
+}
+
+impl<const N: usize> Framer<N> {
+    /// A framer looking for `header header`.
+    pub const fn new(header: u8) -> Self {
+        Framer { header, buf: [0; N], len: 0 }
+    }
+
+    /// Feed one byte; returns a complete candidate frame. Bytes given up while looking for the
+    /// header are added to `skipped`.
+    pub fn push(&mut self, b: u8, skipped: &mut u64) -> Option<[u8; N]> {
+        if self.len < 2 {
+            if b == self.header {
+                self.buf[self.len] = b;
+                self.len += 1;
+            } else {
+                *skipped += self.len as u64 + 1;
+                self.len = 0;
+            }
+            return None;
+        }
+        self.buf[self.len] = b;
+        self.len += 1;
+        if self.len < N {
+            return None;
+        }
+        self.len = 0;
+        Some(self.buf)
+    }
+}
+
 /// Streaming parser: feed bytes as they arrive, in any chunks.
 #[derive(Clone, Debug)]
 pub struct BenewakeParser {
     model: LidarModel,
-    buf: [u8; FRAME_LEN],
-    len: usize,
+    framer: Framer<FRAME_LEN>,
     stats: ParserStats,
 }
 
 impl BenewakeParser {
     /// A parser for `model`.
     pub fn new(model: LidarModel) -> Self {
-        BenewakeParser { model, buf: [0; FRAME_LEN], len: 0, stats: ParserStats::default() }
+        BenewakeParser { model, framer: Framer::new(HEADER), stats: ParserStats::default() }
     }
 
     /// Counters so far.
@@ -146,24 +185,8 @@ impl BenewakeParser {
 
     /// Feed one byte; returns a reading when a frame completes.
     pub fn push(&mut self, b: u8) -> Option<LidarReading> {
-        // Looking for the two header bytes.
-        if self.len < 2 {
-            if b == HEADER {
-                self.buf[self.len] = b;
-                self.len += 1;
-            } else {
-                self.stats.skipped_bytes += self.len as u64 + 1;
-                self.len = 0;
-            }
-            return None;
-        }
-        self.buf[self.len] = b;
-        self.len += 1;
-        if self.len < FRAME_LEN {
-            return None;
-        }
-        self.len = 0;
-        match FrameView::new(&self.buf) {
+        let frame = self.framer.push(b, &mut self.stats.skipped_bytes)?;
+        match FrameView::new(&frame) {
             Some(f) => {
                 self.stats.frames += 1;
                 let range_m = self.model.range_m(&f);
@@ -174,7 +197,7 @@ impl BenewakeParser {
                 self.stats.checksum_errors += 1;
                 // Resynchronise: the frame may have started later; replay bytes 1.. through the
                 // header search (at most 8 bytes, no allocation).
-                let tail = self.buf;
+                let tail = frame;
                 self.stats.skipped_bytes += 1;
                 // (A frame rejected for an implausible field counts as a checksum error too.)
                 let mut out = None;

@@ -311,8 +311,7 @@ pub struct RvcStats {
 /// resynchronising byte by byte after garbage or a rejected frame. No allocation.
 #[derive(Clone, Debug)]
 pub struct RvcParser {
-    buf: [u8; FRAME_LEN],
-    len: usize,
+    framer: super::Framer<FRAME_LEN>,
     stats: RvcStats,
 }
 
@@ -325,7 +324,7 @@ impl Default for RvcParser {
 impl RvcParser {
     /// A parser waiting for a header.
     pub fn new() -> Self {
-        RvcParser { buf: [0; FRAME_LEN], len: 0, stats: RvcStats::default() }
+        RvcParser { framer: super::Framer::new(HEADER), stats: RvcStats::default() }
     }
 
     /// Counters so far.
@@ -336,23 +335,8 @@ impl RvcParser {
     /// Feed one byte; returns a reading when a good frame completes, or the reason when a
     /// candidate frame (right header) is rejected.
     pub fn push_checked(&mut self, b: u8) -> Option<Result<ImuReading, FrameError>> {
-        if self.len < 2 {
-            if b == HEADER {
-                self.buf[self.len] = b;
-                self.len += 1;
-            } else {
-                self.stats.skipped_bytes += self.len as u64 + 1;
-                self.len = 0;
-            }
-            return None;
-        }
-        self.buf[self.len] = b;
-        self.len += 1;
-        if self.len < FRAME_LEN {
-            return None;
-        }
-        self.len = 0;
-        match Bno08xFrameView::check(&self.buf) {
+        let frame = self.framer.push(b, &mut self.stats.skipped_bytes)?;
+        match Bno08xFrameView::check(&frame) {
             Ok(f) => {
                 self.stats.frames += 1;
                 Some(Ok(f.reading()))
@@ -365,7 +349,7 @@ impl RvcParser {
                 // The frame may have started later: replay bytes 1.. through the header search.
                 // They are fewer than a frame, so no frame can complete while replaying.
                 self.stats.skipped_bytes += 1;
-                let tail = self.buf;
+                let tail = frame;
                 for &c in &tail[1..] {
                     let _ = self.push_checked(c);
                 }
