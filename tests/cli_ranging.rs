@@ -184,3 +184,58 @@ fn stripe_mode_gives_a_row_and_range_per_column() {
         }
     }
 }
+
+#[test]
+fn a_raw_frame_pipe_that_stalls_is_a_fault_then_recovers_and_keeps_the_gap() {
+    let dir = tempfile::tempdir().unwrap();
+    let (calib, piv) = setup(dir.path());
+    let frame =
+        |k: usize| image::open(piv.join(format!("frame{:06}.pgm", k % 8))).unwrap().to_luma8().into_raw();
+    let rec = dir.path().join("s.jsonl");
+    let run = |wait: bool| {
+        let mut args = vec!["run", "--source", "raw:1024x768", "--calib", p(&calib), "--rate-hz", "30"];
+        args.extend(["--cue", "none", "--record", p(&rec)]);
+        if wait {
+            args.push("--wait-for-sensor");
+        }
+        let mut child = Command::new(env!("CARGO_BIN_EXE_vcane"))
+            .args(&args)
+            .stdin(Stdio::piped())
+            .stderr(Stdio::piped())
+            .stdout(Stdio::piped())
+            .spawn()
+            .unwrap();
+        let mut stdin = child.stdin.take().unwrap();
+        for k in 0..20 {
+            if k == 10 {
+                std::thread::sleep(std::time::Duration::from_millis(900)); // the camera stalls
+            }
+            if stdin.write_all(&frame(k)).is_err() {
+                break; // without --wait-for-sensor the run has ended at the stall
+            }
+            std::thread::sleep(std::time::Duration::from_millis(33));
+        }
+        drop(stdin);
+        child.wait_with_output().unwrap()
+    };
+    // Waiting for the camera: the stall is a fault, the frames after it a recovery, and their
+    // times keep the gap (no stall hidden in the frame clock).
+    let o = run(true);
+    assert!(o.status.success(), "{}", err(&o));
+    assert!(err(&o).contains("sensor fault: no data from raw:1024x768"), "{}", err(&o));
+    let text = std::fs::read_to_string(&rec).unwrap();
+    let recs: Vec<serde_json::Value> = text.lines().map(|l| serde_json::from_str(l).unwrap()).collect();
+    let at = |what: &str| {
+        recs.iter().position(|r| r["rec"] == what).unwrap_or_else(|| panic!("no {what}: {text}"))
+    };
+    assert!(at("fault") < at("recovered"), "{text}");
+    let times: Vec<f64> =
+        recs.iter().filter(|r| r["rec"] == "sample").map(|r| r["t_s"].as_f64().unwrap()).collect();
+    assert_eq!(times.len(), 20, "every frame processed");
+    let gap = times[10] - times[9];
+    assert!(gap > 0.6 && gap < 1.2, "the stall's gap in the frame clock: {gap} s");
+    // Not waiting: the stall ends the run with the fault, a non-zero exit.
+    let o = run(false);
+    assert!(!o.status.success());
+    assert!(err(&o).contains("sensor fault"), "{}", err(&o));
+}

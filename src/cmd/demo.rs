@@ -205,6 +205,7 @@ pub fn run(a: DemoArgs) -> Result<()> {
         &RunOptions {
             record: Some(session.clone()),
             source_name: "demo:walk-curb-stairs".into(),
+            keep_events: true,
             ..Default::default()
         },
     );

@@ -106,8 +106,8 @@ fn print_report(r: &RunReport) {
         "{} samples processed, {} dropped (processing behind), {} features, {} hazards told, {} faults, {} pointing-angle faults, {} cue sink faults",
         r.samples,
         r.dropped,
-        r.features.len(),
-        r.hazards.len(),
+        r.feature_count,
+        r.hazard_count,
         r.faults.len(),
         r.pitch_faults.len(),
         r.sink_faults.len()
@@ -133,11 +133,6 @@ fn print_report(r: &RunReport) {
             );
         }
     }
-}
-
-fn write_features(path: &std::path::Path, r: &RunReport) -> Result<()> {
-    vcane_io::atomic::write_atomic_with(path, |w| vcane_io::features::write_features(w, &r.features))
-        .with_context(|| format!("cannot write {}", path.display()))
 }
 
 /// SIGINT and SIGTERM set the returned flag to the signal's number (the run then ends cleanly);
@@ -212,11 +207,10 @@ pub fn run(a: RunArgs) -> Result<()> {
         queue: 64,
         noise_model: Some(noise_model),
         interrupt: Some(interrupt),
+        features: a.features.clone(),
+        keep_events: false,
     };
     let report = vcane_pipeline::run(source, sinks, &config, &ro);
-    if let Some(p) = &a.features {
-        write_features(p, &report)?;
-    }
     print_report(&report);
     if let Some(e) = &report.error {
         bail!("{e}");

@@ -42,26 +42,60 @@ pub fn write_atomic_with(
     path: &Path,
     fill: impl FnOnce(&mut io::BufWriter<std::fs::File>) -> io::Result<()>,
 ) -> io::Result<()> {
-    let dir = match path.parent() {
-        Some(d) if !d.as_os_str().is_empty() => d,
-        _ => Path::new("."),
-    };
-    let name = path.file_name().ok_or_else(|| {
-        io::Error::new(io::ErrorKind::InvalidInput, format!("{} is not a file path", path.display()))
-    })?;
-    let tmp = dir.join(format!(".{}.tmp-{}", name.to_string_lossy(), std::process::id()));
-    let result = (|| {
+    let mut f = AtomicFile::create(path)?;
+    fill(f.writer())?;
+    f.commit()
+}
+
+/// A file written over a long time (a live run's features) that appears at its path only when
+/// complete: written to a temporary file beside it, renamed over it by [`AtomicFile::commit`].
+/// Dropped without a commit (an error on the way), the temporary file is removed.
+pub struct AtomicFile {
+    path: std::path::PathBuf,
+    tmp: std::path::PathBuf,
+    w: Option<io::BufWriter<std::fs::File>>,
+}
+
+impl AtomicFile {
+    /// Start writing `path`.
+    pub fn create(path: &Path) -> io::Result<AtomicFile> {
+        let dir = match path.parent() {
+            Some(d) if !d.as_os_str().is_empty() => d,
+            _ => Path::new("."),
+        };
+        let name = path.file_name().ok_or_else(|| {
+            io::Error::new(io::ErrorKind::InvalidInput, format!("{} is not a file path", path.display()))
+        })?;
+        let tmp = dir.join(format!(".{}.tmp-{}", name.to_string_lossy(), std::process::id()));
         let file = std::fs::File::create(&tmp)?;
-        let mut w = io::BufWriter::new(file);
-        fill(&mut w)?;
-        let file = w.into_inner().map_err(|e| e.into_error())?;
-        file.sync_all()?;
-        std::fs::rename(&tmp, path)
-    })();
-    if result.is_err() {
-        let _ = std::fs::remove_file(&tmp);
+        Ok(AtomicFile { path: path.to_path_buf(), tmp, w: Some(io::BufWriter::new(file)) })
     }
-    result
+
+    /// The writer (buffered; [`AtomicFile::commit`] flushes it).
+    pub fn writer(&mut self) -> &mut io::BufWriter<std::fs::File> {
+        self.w.as_mut().unwrap_or_else(|| unreachable!("written after its commit"))
+    }
+
+    /// Flush to disk and move into place.
+    pub fn commit(mut self) -> io::Result<()> {
+        let w = self.w.take().unwrap_or_else(|| unreachable!("committed twice"));
+        let done = w.into_inner().map_err(|e| e.into_error()).and_then(|file| {
+            file.sync_all()?;
+            std::fs::rename(&self.tmp, &self.path)
+        });
+        if done.is_err() {
+            let _ = std::fs::remove_file(&self.tmp);
+        }
+        done
+    }
+}
+
+impl Drop for AtomicFile {
+    fn drop(&mut self) {
+        if self.w.is_some() {
+            let _ = std::fs::remove_file(&self.tmp);
+        }
+    }
 }
 
 #[cfg(test)]

@@ -362,6 +362,9 @@ impl Source for WithImu {
     fn live(&self) -> bool {
         self.inner.live()
     }
+    fn drops_when_behind(&self) -> bool {
+        self.inner.drops_when_behind()
+    }
     fn has_pitch(&self) -> bool {
         true
     }

@@ -8,6 +8,7 @@ pub mod calibration;
 pub mod clock;
 pub mod config;
 pub mod imu;
+pub mod latency;
 pub mod run;
 pub mod sink;
 pub mod source;

@@ -30,6 +30,7 @@ use vcane_io::features::{FeatureRecord, HazardRecord};
 use vcane_io::session::{Header, Part, Record, SessionWriter};
 
 use crate::config::Config;
+use crate::latency::Histogram;
 use crate::sink::{Msg, Sink, Timed};
 use crate::source::{Source, Step};
 
@@ -55,6 +56,12 @@ pub struct RunOptions {
     pub noise_model: Option<String>,
     /// Set to a non-zero value (the signal's number) to end the run cleanly.
     pub interrupt: Option<Arc<AtomicUsize>>,
+    /// Stream the decided features here (JSON Lines), a line as each is decided; the file
+    /// appears complete at the end of the run (also an interrupted one).
+    pub features: Option<PathBuf>,
+    /// Keep every feature and hazard in [`RunReport::features`] and [`RunReport::hazards`] (a
+    /// bounded run, such as the demo's). Off, a live run's memory does not grow with its length.
+    pub keep_events: bool,
 }
 
 impl Default for RunOptions {
@@ -68,6 +75,8 @@ impl Default for RunOptions {
             queue: 64,
             noise_model: None,
             interrupt: None,
+            features: None,
+            keep_events: false,
         }
     }
 }
@@ -106,8 +115,12 @@ pub struct RunReport {
     /// Samples dropped because processing fell behind.
     pub dropped: u64,
     /// Features decided.
-    pub features: Vec<Feature>,
+    pub feature_count: u64,
     /// Hazards told (a refinement of one is told again with its id).
+    pub hazard_count: u64,
+    /// The features decided, with [`RunOptions::keep_events`].
+    pub features: Vec<Feature>,
+    /// The hazards told, with [`RunOptions::keep_events`].
     pub hazards: Vec<vcane_core::discover::Hazard>,
     /// Faults raised (the range source stopped delivering).
     pub faults: Vec<(f64, String)>,
@@ -198,20 +211,12 @@ impl Queue {
     }
 }
 
-fn percentile(v: &mut [f64], q: f64) -> f64 {
-    if v.is_empty() {
-        return 0.0;
-    }
-    v.sort_by(f64::total_cmp);
-    v[((v.len() - 1) as f64 * q).round() as usize]
-}
-
-fn latency(stage: &str, mut v: Vec<f64>) -> Latency {
+fn latency(stage: &str, h: &Histogram) -> Latency {
     Latency {
         stage: stage.into(),
-        median_s: percentile(&mut v, 0.5),
-        p99_s: percentile(&mut v, 0.99),
-        n: v.len(),
+        median_s: h.quantile_s(0.5),
+        p99_s: h.quantile_s(0.99),
+        n: h.len() as usize,
     }
 }
 
@@ -242,11 +247,11 @@ struct Supervised {
     events: mpsc::Sender<SinkEvent>,
     /// Since when (the last try) the sink is failed.
     failed: Option<Instant>,
-    latency: Vec<f64>,
+    latency: Histogram,
 }
 
 impl Supervised {
-    fn run(mut self, rx: mpsc::Receiver<Timed>) -> (Result<String, String>, Vec<f64>) {
+    fn run(mut self, rx: mpsc::Receiver<Timed>) -> (Result<String, String>, Histogram) {
         loop {
             match rx.recv_timeout(Duration::from_millis(50)) {
                 Ok(m) => {
@@ -269,7 +274,7 @@ impl Supervised {
             return;
         }
         match self.sink.handle(m) {
-            Ok(()) => self.latency.push(m.sent.elapsed().as_secs_f64()),
+            Ok(()) => self.latency.add(m.sent.elapsed().as_secs_f64()),
             Err(e) => self.fail(e),
         }
     }
@@ -347,7 +352,7 @@ fn spawn_sinks(
     sinks: Vec<Box<dyn Sink>>,
 ) -> (
     Vec<mpsc::Sender<Timed>>,
-    Vec<std::thread::JoinHandle<(Result<String, String>, Vec<f64>)>>,
+    Vec<std::thread::JoinHandle<(Result<String, String>, Histogram)>>,
     Vec<String>,
     mpsc::Receiver<SinkEvent>,
 ) {
@@ -356,7 +361,8 @@ fn spawn_sinks(
     for (index, sink) in sinks.into_iter().enumerate() {
         let (tx, rx) = mpsc::channel::<Timed>();
         names.push(sink.name());
-        let s = Supervised { sink, index, events: ev_tx.clone(), failed: None, latency: Vec::new() };
+        let s =
+            Supervised { sink, index, events: ev_tx.clone(), failed: None, latency: Histogram::default() };
         txs.push(tx);
         threads.push(std::thread::spawn(move || s.run(rx)));
     }
@@ -430,6 +436,7 @@ pub fn run(
     opts: &RunOptions,
 ) -> RunReport {
     let live = source.live();
+    let drop_oldest = source.drops_when_behind();
     let has_pitch = source.has_pitch();
     let mut report = RunReport::default();
     let mut tracker = match config.tracker(has_pitch) {
@@ -464,6 +471,17 @@ pub fn run(
         }
         None => None,
     };
+    // Features stream to their file as they are decided: nothing of them is kept in memory.
+    let mut features_out = match &opts.features {
+        Some(p) => match vcane_io::atomic::AtomicFile::create(p) {
+            Ok(f) => Some(f),
+            Err(e) => {
+                report.error = Some(format!("cannot write {}: {e}", p.display()));
+                return report;
+            }
+        },
+        None => None,
+    };
     let queue = Arc::new(Queue {
         items: Mutex::new(QueueState { items: VecDeque::new(), closed: false, dropped: 0 }),
         cv: Condvar::new(),
@@ -476,9 +494,9 @@ pub fn run(
         std::thread::spawn(move || {
             while !stop.load(Ordering::Relaxed) {
                 match source.next() {
-                    Step::Sample(s) => q.push(Item::Sample(s), live),
-                    Step::PitchFault { t_s, message } => q.push(Item::PitchFault(t_s, message), live),
-                    Step::PitchRecovered { t_s } => q.push(Item::PitchRecovered(t_s), live),
+                    Step::Sample(s) => q.push(Item::Sample(s), drop_oldest),
+                    Step::PitchFault { t_s, message } => q.push(Item::PitchFault(t_s, message), drop_oldest),
+                    Step::PitchRecovered { t_s } => q.push(Item::PitchRecovered(t_s), drop_oldest),
                     Step::Idle => {}
                     Step::Warning(w) => {
                         let _ = warn_tx.send(Ok(w));
@@ -510,7 +528,7 @@ pub fn run(
         }
     };
     // The processing stage.
-    let mut proc_lat = Vec::new();
+    let mut proc_lat = Histogram::default();
     let mut last_t = 0.0f64;
     let mut first_t: Option<f64> = None;
     let run_start = Instant::now();
@@ -607,7 +625,15 @@ pub fn run(
                 let step = tracker.push(&sample);
                 send(s.t_s, Msg::Range(s.range_m));
                 if let Some(f) = step.feature {
-                    report.features.push(f);
+                    report.feature_count += 1;
+                    if opts.keep_events {
+                        report.features.push(f);
+                    }
+                    if let Some(out) = features_out.as_mut()
+                        && let Err(e) = vcane_io::features::write_feature_line(out.writer(), &f)
+                    {
+                        report.error.get_or_insert(format!("cannot write the features: {e}"));
+                    }
                     record(Record::Feature(FeatureRecord::from(&f)), &mut report);
                     record(
                         Record::Cue { t_s: s.t_s, event: event_name(Event::of(f.kind)).into() },
@@ -617,7 +643,10 @@ pub fn run(
                     send(s.t_s, Msg::Trigger(Event::of(f.kind)));
                 }
                 for h in finder.push(&sample).iter() {
-                    report.hazards.push(*h);
+                    report.hazard_count += 1;
+                    if opts.keep_events {
+                        report.hazards.push(*h);
+                    }
                     record(Record::Hazard(HazardRecord::from(h)), &mut report);
                     record(
                         Record::Cue { t_s: s.t_s, event: event_name(Event::Hazard(h.class)).into() },
@@ -627,7 +656,7 @@ pub fn run(
                 }
                 report.samples += 1;
                 last_t = s.t_s;
-                proc_lat.push(arrived.elapsed().as_secs_f64());
+                proc_lat.add(arrived.elapsed().as_secs_f64());
             }
             Ok(None) if report.interrupted.is_some() => {}
             Ok(None) => {
@@ -683,7 +712,10 @@ pub fn run(
     report.dropped = queue.items.lock().map(|g| g.dropped).unwrap_or(0);
     // The sweep the run ended in (a face it ended on is a wall).
     for h in finder.finish().iter() {
-        report.hazards.push(*h);
+        report.hazard_count += 1;
+        if opts.keep_events {
+            report.hazards.push(*h);
+        }
         record(Record::Hazard(HazardRecord::from(h)), &mut report);
         record(Record::Cue { t_s: last_t, event: event_name(Event::Hazard(h.class)).into() }, &mut report);
         send(last_t, Msg::Hazard(*h));
@@ -697,12 +729,17 @@ pub fn run(
             report.error.get_or_insert(e);
         }
     }
-    report.latency.push(latency("source queue + tracking + cue decision", proc_lat));
+    if let Some(out) = features_out
+        && let Err(e) = out.commit()
+    {
+        report.error.get_or_insert(format!("cannot write the features: {e}"));
+    }
+    report.latency.push(latency("source queue + tracking + cue decision", &proc_lat));
     for (i, h) in sink_threads.into_iter().enumerate() {
         match h.join() {
             Ok((Ok(s), lat)) => {
                 let name = sink_names.get(i).map_or("?", String::as_str);
-                report.latency.push(latency(&format!("sink {i} ({name})"), lat));
+                report.latency.push(latency(&format!("sink {i} ({name})"), &lat));
                 if !s.is_empty() {
                     report.sinks.push(s);
                 }

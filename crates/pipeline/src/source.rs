@@ -93,6 +93,11 @@ pub trait Source: Send {
     fn live(&self) -> bool {
         false
     }
+    /// Whether old samples are dropped when processing falls behind (a live sensor that cannot
+    /// be held back); a live pipe that can be held back (raw camera frames) keeps them all.
+    fn drops_when_behind(&self) -> bool {
+        self.live()
+    }
     /// Whether samples carry a pitch.
     fn has_pitch(&self) -> bool;
     /// For a live source, the instant its sample clock reads zero (so that a second sensor can
@@ -144,9 +149,23 @@ impl Source for VecSource {
 
 type FrameIter = Box<dyn Iterator<Item = (String, Result<Frame, FrameError>)> + Send>;
 
+/// A live frame pipe read on its own thread, so that a pipe that stalls is seen as a stall (the
+/// run's fault cue) rather than a read that blocks forever.
+struct LivePipe {
+    frames: std::sync::mpsc::Receiver<(Instant, String, Result<Frame, FrameError>)>,
+    /// Arrival of the last frame.
+    last: Option<Instant>,
+    /// Time added to the frame clock by the stalls so far, seconds (a gap is kept as a gap).
+    stalled_s: f64,
+}
+
+/// A silence longer than this many frame periods is a gap in the frame clock.
+const PIPE_GAP_PERIODS: f64 = 5.0;
+
 /// Camera frames through the ranging pipeline.
 pub struct FramesSource {
     frames: FrameIter,
+    pipe: Option<LivePipe>,
     times: Option<Vec<f64>>,
     rate_hz: f64,
     ranger: Ranger,
@@ -173,7 +192,11 @@ impl FramesSource {
         Ok(Self::with(Box::new(it), times, calib, rate_hz, keep_going))
     }
 
-    /// Raw frames from a reader.
+    /// Raw frames from a live pipe (a camera through `ffmpeg ... -f rawvideo -`), read on their
+    /// own thread. Frames are timed by their index at `rate_hz` (the camera's rate), and a
+    /// silence of more than [`PIPE_GAP_PERIODS`] periods is kept as a gap; the source is live,
+    /// so a pipe that stalls is a fault, but every frame that comes is processed (the pipe is
+    /// held back, never emptied of old frames).
     pub fn raw(
         reader: impl Read + Send + 'static,
         calib: &Calibration,
@@ -181,8 +204,36 @@ impl FramesSource {
         keep_going: bool,
     ) -> Self {
         let (w, h) = (calib.image.width, calib.image.height);
-        let it = RawFrames::new(reader, w, h).enumerate().map(|(i, f)| (format!("stdin frame {i}"), f));
-        Self::with(Box::new(it), None, calib, rate_hz, keep_going)
+        let (tx, rx) = std::sync::mpsc::sync_channel(2);
+        std::thread::spawn(move || {
+            for (i, f) in RawFrames::new(reader, w, h).enumerate() {
+                if tx.send((Instant::now(), format!("stdin frame {i}"), f)).is_err() {
+                    break;
+                }
+            }
+        });
+        let mut s = Self::with(Box::new(std::iter::empty()), None, calib, rate_hz, keep_going);
+        s.pipe = Some(LivePipe { frames: rx, last: None, stalled_s: 0.0 });
+        s
+    }
+
+    /// The next frame: from the pipe (`Err(Step::Idle)` after 50 ms without one) or the list.
+    fn next_frame(&mut self) -> Result<(String, Result<Frame, FrameError>), Step> {
+        let period_s = 1.0 / self.rate_hz;
+        let Some(p) = self.pipe.as_mut() else { return self.frames.next().ok_or(Step::End) };
+        match p.frames.recv_timeout(Duration::from_millis(50)) {
+            Ok((at, name, f)) => {
+                if let Some(gap_s) =
+                    p.last.map(|l| (at - l).as_secs_f64()).filter(|&g| g > PIPE_GAP_PERIODS * period_s)
+                {
+                    p.stalled_s += gap_s - period_s;
+                }
+                p.last = Some(at);
+                Ok((name, f))
+            }
+            Err(std::sync::mpsc::RecvTimeoutError::Timeout) => Err(Step::Idle),
+            Err(std::sync::mpsc::RecvTimeoutError::Disconnected) => Err(Step::End),
+        }
     }
 
     fn with(
@@ -201,6 +252,7 @@ impl FramesSource {
         );
         FramesSource {
             frames,
+            pipe: None,
             times,
             rate_hz,
             ranger,
@@ -215,10 +267,18 @@ impl FramesSource {
 
 impl Source for FramesSource {
     fn next(&mut self) -> Step {
-        let Some((name, frame)) = self.frames.next() else { return Step::End };
+        let (name, frame) = match self.next_frame() {
+            Ok(x) => x,
+            Err(step) => return step,
+        };
         let i = self.index;
         self.index += 1;
-        let t_s = self.times.as_ref().and_then(|t| t.get(i).copied()).unwrap_or(i as f64 / self.rate_hz);
+        let stalled_s = self.pipe.as_ref().map_or(0.0, |p| p.stalled_s);
+        let t_s = self
+            .times
+            .as_ref()
+            .and_then(|t| t.get(i).copied())
+            .unwrap_or(i as f64 / self.rate_hz + stalled_s);
         let (w, h) = self.size;
         let checked = frame.map_err(|e| e.to_string()).and_then(|f| {
             if (f.width, f.height) == (w, h) {
@@ -247,8 +307,18 @@ impl Source for FramesSource {
     fn has_pitch(&self) -> bool {
         false
     }
+    fn live(&self) -> bool {
+        self.pipe.is_some()
+    }
+    fn drops_when_behind(&self) -> bool {
+        false
+    }
     fn report(&self) -> String {
-        format!("{} frames, {} bad", self.index, self.bad)
+        let gaps = self
+            .pipe
+            .as_ref()
+            .map_or(String::new(), |p| format!(", {:.2} s of stalls kept as gaps", p.stalled_s));
+        format!("{} frames, {} bad{gaps}", self.index, self.bad)
     }
     fn default_noise(&self) -> Option<DefaultNoise> {
         Some(self.noise.clone())
@@ -780,6 +850,9 @@ impl Source for WithPitch {
     }
     fn live(&self) -> bool {
         self.inner.live()
+    }
+    fn drops_when_behind(&self) -> bool {
+        self.inner.drops_when_behind()
     }
     fn has_pitch(&self) -> bool {
         true
