@@ -11,39 +11,13 @@ use std::process::{Command, Output, Stdio};
 use std::sync::Mutex;
 use std::time::{Duration, Instant};
 
+mod common;
+
+use common::{T25, pitch_at, range_at, rvc_frame};
 use serialport::{SerialPort, TTYPort};
-use vcane_core::wire::bno08x::{ImuReading, STANDARD_GRAVITY_M_S2, encode_reading};
 
 /// The pty tests run one at a time: they are timing tests on a small machine.
 static SERIAL: Mutex<()> = Mutex::new(());
-
-const T25: u16 = (25 + 256) * 8;
-/// Sensor ahead of the wrist (the default configuration's offset), metres.
-const OFFSET_M: f64 = 0.13;
-
-/// The sweep: pitch between -60 and -25 degrees at 25 deg/s.
-fn pitch_at(t_s: f64) -> f64 {
-    let (lo, hi, speed) = (-60f64.to_radians(), -25f64.to_radians(), 25f64.to_radians());
-    let half = (hi - lo) / speed;
-    let u = (t_s / half) % 2.0;
-    let u = if u < 1.0 { u } else { 2.0 - u };
-    lo + u * (hi - lo)
-}
-
-/// Range from the sensor to a floor 1 m below the wrist, down a 15 cm curb 1.6 m ahead.
-fn range_at(pitch: f64) -> f64 {
-    let (s, c) = (-pitch).sin_cos();
-    let (edge, h1, h2) = (1.6, 1.0, 1.15);
-    let drop_at_edge = edge * s / c;
-    let along = if drop_at_edge > h1 {
-        h1 / s
-    } else if drop_at_edge > h2 {
-        edge / c // the curb's face
-    } else {
-        h2 / s
-    };
-    along - OFFSET_M
-}
 
 /// What the simulated IMU sends at a tick.
 #[derive(Clone, Copy, PartialEq)]
@@ -60,19 +34,6 @@ struct Run {
     _dir: tempfile::TempDir,
     records: Vec<serde_json::Value>,
     features: String,
-}
-
-fn rvc_frame(index: u8, pitch: f64) -> [u8; 19] {
-    let g = STANDARD_GRAVITY_M_S2;
-    let r = ImuReading {
-        index,
-        yaw_rad: 0.3,
-        pitch_rad: pitch,
-        roll_rad: 0.0,
-        // At rest in the sweep's slow rotation: gravity's reaction along up, in the IMU's axes.
-        accel_m_s2: [g * pitch.sin(), 0.0, g * pitch.cos()],
-    };
-    encode_reading(&r).expect("in range")
 }
 
 /// Run `vcane run` for `seconds` of simulated sweep; `imu(t)` says what the IMU does at `t`.

@@ -2,81 +2,20 @@
 //! pseudo-terminal, reached through a symlink that the test points at a new pseudo-terminal to
 //! bring the board back), and a WAV in a folder that does not exist.
 
-use std::io::{BufRead, BufReader, Read, Write};
-use std::path::Path;
+use std::io::Write;
 use std::process::{Command, Stdio};
-use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::{Arc, Mutex};
+use std::sync::Mutex;
+use std::sync::atomic::Ordering;
 use std::time::{Duration, Instant};
 
-use serialport::{SerialPort, TTYPort};
+mod common;
+
+use common::{Board, T25, collect_lines, first_line, pair, point};
+use serialport::SerialPort;
 use vcane_core::wire::encode;
-
-const T25: u16 = (25 + 256) * 8;
-
-/// A board that listens on a pty master in the background: what it got, and a flag that closes
-/// the master (the board's cable pulled).
-struct Board {
-    got: Arc<Mutex<Vec<u8>>>,
-    close: Arc<AtomicBool>,
-}
-
-impl Board {
-    fn listen(mut master: TTYPort) -> Board {
-        let (got, close) = (Arc::new(Mutex::new(Vec::new())), Arc::new(AtomicBool::new(false)));
-        let (g, c) = (got.clone(), close.clone());
-        std::thread::spawn(move || {
-            let mut buf = [0u8; 512];
-            while !c.load(Ordering::Relaxed) {
-                match master.read(&mut buf) {
-                    Ok(n) => g.lock().unwrap().extend_from_slice(&buf[..n]),
-                    Err(e) if e.kind() == std::io::ErrorKind::TimedOut => {}
-                    Err(_) => std::thread::sleep(Duration::from_millis(10)),
-                }
-            }
-        }); // the master is closed when the thread ends
-        Board { got, close }
-    }
-
-    fn text(&self) -> String {
-        String::from_utf8_lossy(&self.got.lock().unwrap()).into_owned()
-    }
-}
-
-/// A pty pair whose master the processes started later do not inherit: `TTYPort::pair` opens
-/// it without close-on-exec, and a vcane holding a copy would keep the pty up when the test
-/// closes its master (no hang-up, no write error at vcane's end).
-fn pair() -> (TTYPort, TTYPort) {
-    let (master, slave) = TTYPort::pair().expect("a pty pair");
-    (master.try_clone_native().expect("a close-on-exec copy"), slave) // the original is closed
-}
 
 /// One test at a time: a vcane started while another test's pair is being made would inherit it.
 static SERIAL: Mutex<()> = Mutex::new(());
-
-/// Point the symlink `link` at `target` (atomically).
-fn point(link: &Path, target: &str) {
-    let tmp = link.with_extension("new");
-    let _ = std::fs::remove_file(&tmp);
-    std::os::unix::fs::symlink(target, &tmp).unwrap();
-    std::fs::rename(&tmp, link).unwrap();
-}
-
-/// vcane's stderr lines with the time each came, read in the background.
-fn collect_lines(r: impl Read + Send + 'static) -> Arc<Mutex<Vec<(Instant, String)>>> {
-    let lines = Arc::new(Mutex::new(Vec::new()));
-    let l = lines.clone();
-    std::thread::spawn(move || {
-        for line in BufReader::new(r).lines().map_while(Result::ok) {
-            l.lock().unwrap().push((Instant::now(), line));
-        }
-    });
-    lines
-}
-
-fn first_line(lines: &[(Instant, String)], what: &str) -> Option<(Instant, String)> {
-    lines.iter().find(|(_, l)| l.contains(what)).cloned()
-}
 
 #[test]
 fn a_vibration_board_that_goes_away_is_told_at_once_and_reopened() {
