@@ -18,14 +18,23 @@ use vcane_core::RangeSample;
 /// A scan as a range profile (time = beam index / 1000 s, `pitch_rad` = bearing).
 pub type Scan = Vec<RangeSample>;
 
-fn err(path: &Path, line: Option<usize>, msg: impl std::fmt::Display) -> String {
-    match line {
-        Some(l) => format!("{}:{}: {}", path.display(), l, msg),
-        None => format!("{}: {}", path.display(), msg),
-    }
+/// Why a scan file cannot be read: the file, the line where it is known, and what is wrong.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("{path}{}: {message}", line.map(|l| format!(":{l}")).unwrap_or_default())]
+pub struct ScanError {
+    /// The file.
+    pub path: String,
+    /// Its line, from 1, where known.
+    pub line: Option<usize>,
+    /// What is wrong.
+    pub message: String,
 }
 
-fn open(path: &Path) -> Result<Box<dyn Read>, String> {
+fn err(path: &Path, line: Option<usize>, msg: impl std::fmt::Display) -> ScanError {
+    ScanError { path: path.display().to_string(), line, message: msg.to_string() }
+}
+
+fn open(path: &Path) -> Result<Box<dyn Read>, ScanError> {
     let f = std::fs::File::open(path).map_err(|e| err(path, None, format!("cannot open: {e}")))?;
     if path.extension().is_some_and(|e| e == "gz") {
         Ok(Box::new(flate2::read::GzDecoder::new(f)))
@@ -35,7 +44,7 @@ fn open(path: &Path) -> Result<Box<dyn Read>, String> {
 }
 
 /// Read every `FLASER` scan of a CARMEN log.
-pub fn read_carmen(path: &Path, max_range_m: f64) -> Result<Vec<Scan>, String> {
+pub fn read_carmen(path: &Path, max_range_m: f64) -> Result<Vec<Scan>, ScanError> {
     let mut out = Vec::new();
     for (i, line) in BufReader::new(open(path)?).lines().enumerate() {
         let line = line.map_err(|e| err(path, Some(i + 1), format!("cannot read: {e}")))?;
@@ -66,7 +75,7 @@ pub fn read_carmen(path: &Path, max_range_m: f64) -> Result<Vec<Scan>, String> {
 }
 
 /// Read a `{"ranges": [...], "bearings": [...]}` scan.
-pub fn read_json_scan(path: &Path, min_range_m: f64) -> Result<Scan, String> {
+pub fn read_json_scan(path: &Path, min_range_m: f64) -> Result<Scan, ScanError> {
     #[derive(serde::Deserialize)]
     struct Doc {
         ranges: Vec<f64>,
@@ -113,6 +122,6 @@ mod tests {
             assert!((scans[0][0].pitch_rad.unwrap() + std::f64::consts::FRAC_PI_2).abs() < 1e-12);
         }
         std::fs::write(&plain, "FLASER 4 1.0 x\n").unwrap();
-        assert!(read_carmen(&plain, 49.9).unwrap_err().contains("a.log:1:"));
+        assert!(read_carmen(&plain, 49.9).unwrap_err().to_string().contains("a.log:1:"));
     }
 }

@@ -129,6 +129,53 @@ impl<'a> Part<'a> {
     }
 }
 
+/// Why a session cannot be written or read.
+#[derive(Debug, thiserror::Error)]
+pub enum SessionError {
+    /// The file cannot be created or opened.
+    #[error("cannot {what} {path}: {source}")]
+    Open {
+        /// "create" or "open".
+        what: &'static str,
+        /// The file.
+        path: String,
+        /// Why.
+        source: std::io::Error,
+    },
+    /// A record cannot be written (disk full, file gone).
+    #[error("cannot write {path}: {source}")]
+    Write {
+        /// The file.
+        path: String,
+        /// Why.
+        source: std::io::Error,
+    },
+    /// The file is empty.
+    #[error("{source_name}: empty file")]
+    Empty {
+        /// The file.
+        source_name: String,
+    },
+    /// A line is not a valid header or record (not UTF-8, not JSON, not a record).
+    #[error("{source_name}:{line}: {message}")]
+    Line {
+        /// The file.
+        source_name: String,
+        /// Its line, from 1.
+        line: usize,
+        /// What is wrong.
+        message: String,
+    },
+    /// A session written by another format version.
+    #[error("{source_name}: session format {found} (this vcane reads {VERSION})")]
+    Version {
+        /// The file.
+        source_name: String,
+        /// The version it has.
+        found: u32,
+    },
+}
+
 /// Writes a session, flushing every record.
 pub struct SessionWriter {
     w: std::io::BufWriter<std::fs::File>,
@@ -137,22 +184,27 @@ pub struct SessionWriter {
 
 impl SessionWriter {
     /// Create the file and write the header.
-    pub fn create(path: &Path, header: &Header) -> Result<SessionWriter, String> {
-        let f = std::fs::File::create(path).map_err(|e| format!("cannot create {}: {e}", path.display()))?;
+    pub fn create(path: &Path, header: &Header) -> Result<SessionWriter, SessionError> {
+        let f = std::fs::File::create(path).map_err(|source| SessionError::Open {
+            what: "create",
+            path: path.display().to_string(),
+            source,
+        })?;
         let mut s = SessionWriter { w: std::io::BufWriter::new(f), path: path.to_path_buf() };
         s.line(header)?;
         Ok(s)
     }
 
-    fn line<T: Serialize>(&mut self, v: &T) -> Result<(), String> {
-        let e = |e: std::io::Error| format!("cannot write {}: {e}", self.path.display());
+    fn line<T: Serialize>(&mut self, v: &T) -> Result<(), SessionError> {
+        let e =
+            |source: std::io::Error| SessionError::Write { path: self.path.display().to_string(), source };
         serde_json::to_writer(&mut self.w, v).map_err(|x| e(std::io::Error::other(x)))?;
         self.w.write_all(b"\n").map_err(e)?;
         self.w.flush().map_err(e)
     }
 
     /// Append a record.
-    pub fn write(&mut self, r: &Record) -> Result<(), String> {
+    pub fn write(&mut self, r: &Record) -> Result<(), SessionError> {
         self.line(r)
     }
 }
@@ -170,13 +222,19 @@ pub struct Session {
 
 /// Read a session; a final incomplete or unreadable line is dropped and reported as
 /// `truncated`, an unreadable line before it is an error naming it.
-pub fn read_session(path: &Path) -> Result<Session, String> {
-    let bytes = std::fs::read(path).map_err(|e| format!("cannot open {}: {e}", path.display()))?;
+pub fn read_session(path: &Path) -> Result<Session, SessionError> {
+    let bytes = std::fs::read(path).map_err(|source| SessionError::Open {
+        what: "open",
+        path: path.display().to_string(),
+        source,
+    })?;
     parse_session(&bytes, &path.display().to_string())
 }
 
 /// [`read_session`] from the bytes of a session file; `source_name` names it in errors.
-pub fn parse_session(bytes: &[u8], source_name: &str) -> Result<Session, String> {
+pub fn parse_session(bytes: &[u8], source_name: &str) -> Result<Session, SessionError> {
+    let at =
+        |line: usize, message: String| SessionError::Line { source_name: source_name.into(), line, message };
     let mut lines: Vec<&str> = Vec::new();
     let mut rest = bytes;
     while !rest.is_empty() {
@@ -185,19 +243,16 @@ pub fn parse_session(bytes: &[u8], source_name: &str) -> Result<Session, String>
             None => (rest, &rest[rest.len()..]),
         };
         let line = line.strip_suffix(b"\r").unwrap_or(line);
-        let line = std::str::from_utf8(line)
-            .map_err(|e| format!("{source_name}:{}: cannot read: {e}", lines.len() + 1))?;
+        let line = std::str::from_utf8(line).map_err(|e| at(lines.len() + 1, format!("cannot read: {e}")))?;
         lines.push(line);
         rest = next;
     }
     let ends_clean = bytes.last() == Some(&b'\n');
-    let header: Header = serde_json::from_str(lines.first().ok_or(format!("{source_name}: empty file"))?)
-        .map_err(|e| format!("{source_name}:1: not a vcane session header: {e}"))?;
+    let first = lines.first().ok_or_else(|| SessionError::Empty { source_name: source_name.into() })?;
+    let header: Header =
+        serde_json::from_str(first).map_err(|e| at(1, format!("not a vcane session header: {e}")))?;
     if header.vcane_session != VERSION {
-        return Err(format!(
-            "{source_name}: session format {} (this vcane reads {VERSION})",
-            header.vcane_session
-        ));
+        return Err(SessionError::Version { source_name: source_name.into(), found: header.vcane_session });
     }
     let mut records = Vec::new();
     let mut truncated = false;
@@ -207,7 +262,7 @@ pub fn parse_session(bytes: &[u8], source_name: &str) -> Result<Session, String>
             Ok(r) if i + 1 < n || ends_clean => records.push(r),
             Ok(_) => truncated = true, // a last line without its newline may be partial
             Err(_) if i + 1 == n => truncated = true,
-            Err(e) => return Err(format!("{source_name}:{}: {e}", i + 1)),
+            Err(e) => return Err(at(i + 1, e.to_string())),
         }
     }
     Ok(Session { header, records, truncated })
@@ -256,7 +311,7 @@ mod tests {
         assert_eq!(s.records.len(), 3);
         assert!(s.truncated);
         std::fs::write(&p, "not json\n").unwrap();
-        assert!(read_session(&p).unwrap_err().contains("s.jsonl:1"));
+        assert!(read_session(&p).unwrap_err().to_string().contains("s.jsonl:1"));
     }
 
     #[test]
@@ -268,7 +323,9 @@ mod tests {
         assert!(!s.truncated);
         let mut bad = format!("{h}\n").into_bytes();
         bad.extend_from_slice(b"\xff\xfe\n{}\n");
-        assert!(parse_session(&bad, "m.jsonl").unwrap_err().starts_with("m.jsonl:2: cannot read"));
-        assert!(parse_session(b"", "m.jsonl").unwrap_err().contains("empty file"));
+        assert!(
+            parse_session(&bad, "m.jsonl").unwrap_err().to_string().starts_with("m.jsonl:2: cannot read")
+        );
+        assert!(parse_session(b"", "m.jsonl").unwrap_err().to_string().contains("empty file"));
     }
 }

@@ -34,12 +34,30 @@ pub struct WavCue {
     overlays: Vec<(u64, Vec<f32>)>,
 }
 
+/// Why the cue track cannot be written.
+#[derive(Debug, thiserror::Error)]
+#[error("cannot {what} {path}: {source}")]
+pub struct WavError {
+    /// "create", "write", "finish" or "move into place".
+    pub what: &'static str,
+    /// The file.
+    pub path: String,
+    /// Why.
+    pub source: hound::Error,
+}
+
+impl WavError {
+    fn at<'a>(what: &'static str, path: &'a Path) -> impl FnOnce(hound::Error) -> WavError + 'a {
+        move |source| WavError { what, path: path.display().to_string(), source }
+    }
+}
+
 /// The cue's level while a clip plays.
 const DUCKED: f64 = 0.35;
 
 impl WavCue {
     /// Start a file (written to a temporary name, moved into place by [`WavCue::finish`]).
-    pub fn create(path: &Path, rate: u32, start_s: f64) -> Result<WavCue, String> {
+    pub fn create(path: &Path, rate: u32, start_s: f64) -> Result<WavCue, WavError> {
         let spec = hound::WavSpec {
             channels: 1,
             sample_rate: rate,
@@ -47,8 +65,7 @@ impl WavCue {
             sample_format: hound::SampleFormat::Int,
         };
         let tmp = path.with_extension("wav.partial");
-        let writer = hound::WavWriter::create(&tmp, spec)
-            .map_err(|e| format!("cannot create {}: {e}", tmp.display()))?;
+        let writer = hound::WavWriter::create(&tmp, spec).map_err(WavError::at("create", &tmp))?;
         Ok(WavCue {
             writer,
             rate,
@@ -62,7 +79,7 @@ impl WavCue {
     }
 
     /// Render audio up to (not including) input time `t_s` from `cue`.
-    pub fn render_until(&mut self, t_s: f64, cue: &mut impl CueSource) -> Result<(), String> {
+    pub fn render_until(&mut self, t_s: f64, cue: &mut impl CueSource) -> Result<(), WavError> {
         let dt = 1.0 / self.rate as f64;
         loop {
             let t = self.start_s + self.next as f64 * dt;
@@ -76,7 +93,7 @@ impl WavCue {
             let v = self.mix(0.8 * v);
             self.writer
                 .write_sample((v.clamp(-1.0, 1.0) * i16::MAX as f64) as i16)
-                .map_err(|e| format!("cannot write {}: {e}", self.tmp.display()))?;
+                .map_err(WavError::at("write", &self.tmp))?;
             self.next += 1;
         }
     }
@@ -115,10 +132,11 @@ impl WavCue {
     }
 
     /// Close the file and move it into place.
-    pub fn finish(self) -> Result<(), String> {
+    pub fn finish(self) -> Result<(), WavError> {
         let (tmp, path) = (self.tmp.clone(), self.path.clone());
-        self.writer.finalize().map_err(|e| format!("cannot finish {}: {e}", tmp.display()))?;
-        std::fs::rename(&tmp, &path).map_err(|e| format!("cannot move {} into place: {e}", path.display()))
+        self.writer.finalize().map_err(WavError::at("finish", &tmp))?;
+        std::fs::rename(&tmp, &path)
+            .map_err(|e| WavError::at("move into place", &path)(hound::Error::IoError(e)))
     }
 }
 

@@ -171,16 +171,64 @@ impl Default for CueSettings {
 }
 
 /// A hazard pattern error, naming the configuration keys.
-fn hazard_error(e: HazardPatternError) -> String {
+/// Why a configuration is refused: each names the file or the key it is about.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum ConfigError {
+    /// Not valid TOML, or a key or type the configuration does not have.
+    #[error("{name}{}: {message}", line.map(|l| format!(":{l}")).unwrap_or_default())]
+    Toml {
+        /// The file.
+        name: String,
+        /// The line, where known.
+        line: Option<usize>,
+        /// What is wrong.
+        message: String,
+    },
+    /// A valid file with a value that is not (`name: key ...`).
+    #[error("{name}: {source}")]
+    In {
+        /// The file.
+        name: String,
+        /// The value's error.
+        source: Box<ConfigError>,
+    },
+    /// A number that is not finite or out of its range.
+    #[error(transparent)]
+    Setting(#[from] InvalidSetting),
+    /// A name that is not one of the allowed ones.
+    #[error("{key} {value:?}: use {allowed}")]
+    Choice {
+        /// The key.
+        key: &'static str,
+        /// The value given.
+        value: String,
+        /// The names allowed.
+        allowed: &'static str,
+    },
+    /// Any other value refused (a pattern, a noise model, a pair of ranges).
+    #[error("{key}: {message}")]
+    Value {
+        /// The key (or keys).
+        key: String,
+        /// What is wrong.
+        message: String,
+    },
+}
+
+fn value(key: impl Into<String>, message: impl ToString) -> ConfigError {
+    ConfigError::Value { key: key.into(), message: message.to_string() }
+}
+
+fn hazard_error(e: HazardPatternError) -> ConfigError {
     let key = format!("cue.hazards.{}", e.class().name());
     match e {
         HazardPatternError::SameRhythm { other, .. } => {
-            format!("{key} and cue.hazards.{}: {e}", other.name())
+            value(format!("{key} and cue.hazards.{}", other.name()), e)
         }
         HazardPatternError::SameRhythmAsFeature { feature, .. } => {
-            format!("{key} and cue.patterns.{feature}: {e}")
+            value(format!("{key} and cue.patterns.{feature}"), e)
         }
-        _ => format!("{key}: {e}"),
+        _ => value(key, e),
     }
 }
 
@@ -196,15 +244,13 @@ pub struct Config {
 
 impl Config {
     /// Parse a TOML configuration (errors name the line).
-    pub fn from_toml(text: &str, name: &str) -> Result<Config, String> {
-        let c: Config = toml::from_str(text).map_err(|e| {
-            let line = e.span().map(|s| text[..s.start.min(text.len())].lines().count().max(1));
-            match line {
-                Some(l) => format!("{name}:{l}: {}", e.message().trim()),
-                None => format!("{name}: {}", e.message().trim()),
-            }
+    pub fn from_toml(text: &str, name: &str) -> Result<Config, ConfigError> {
+        let c: Config = toml::from_str(text).map_err(|e| ConfigError::Toml {
+            name: name.into(),
+            line: e.span().map(|s| text[..s.start.min(text.len())].lines().count().max(1)),
+            message: e.message().trim().into(),
         })?;
-        c.check().map_err(|e| format!("{name}: {e}"))?;
+        c.check().map_err(|e| ConfigError::In { name: name.into(), source: Box::new(e) })?;
         Ok(c)
     }
 
@@ -218,25 +264,30 @@ impl Config {
 
     /// Check values: every number finite and in its range ([`crate::validate::limits`], the
     /// same limits as the command line's), names and patterns known.
-    pub fn check(&self) -> Result<(), String> {
-        self.check_numbers().map_err(|e| e.to_string())?;
+    pub fn check(&self) -> Result<(), ConfigError> {
+        self.check_numbers()?;
         self.patterns()?;
         self.observation_noise()?;
         let t = &self.tracker;
         if !["auto", "pitch-accel", "pitch-gait", "known-angle", "range-only", "gamma-free"]
             .contains(&t.model.as_str())
         {
-            return Err(format!(
-                "tracker.model {:?}: use auto, pitch-accel, pitch-gait, known-angle, range-only or gamma-free",
-                t.model
-            ));
+            return Err(ConfigError::Choice {
+                key: "tracker.model",
+                value: t.model.clone(),
+                allowed: "auto, pitch-accel, pitch-gait, known-angle, range-only or gamma-free",
+            });
         }
         if !["confirm", "paper"].contains(&t.rule.as_str()) {
-            return Err(format!("tracker.rule {:?}: use confirm or paper", t.rule));
+            return Err(ConfigError::Choice {
+                key: "tracker.rule",
+                value: t.rule.clone(),
+                allowed: "confirm or paper",
+            });
         }
         let r = &self.cue.range;
         if r.far_m <= r.near_m {
-            return Err(format!("cue.range: far_m {} must be beyond near_m {}", r.far_m, r.near_m));
+            return Err(value("cue.range", format!("far_m {} must be beyond near_m {}", r.far_m, r.near_m)));
         }
         Ok(())
     }
@@ -260,11 +311,11 @@ impl Config {
     }
 
     /// The patterns.
-    pub fn patterns(&self) -> Result<Patterns, String> {
+    pub fn patterns(&self) -> Result<Patterns, ConfigError> {
         let mk = |name: &str, v: &[[f64; 3]]| {
             let segs: Vec<Segment> =
                 v.iter().map(|s| Segment { duration_s: s[0], intensity: s[1], tone_hz: s[2] }).collect();
-            Pattern::new(&segs).map_err(|e| format!("cue.patterns.{name}: {e}"))
+            Pattern::new(&segs).map_err(|e| value(format!("cue.patterns.{name}"), e))
         };
         let p = &self.cue.patterns;
         let mut out = Patterns {
@@ -278,11 +329,14 @@ impl Config {
         for (name, v) in &self.cue.hazards {
             let Some(class) = HazardClass::from_name(name) else {
                 let known: Vec<&str> = HazardClass::ALL.iter().map(|c| c.name()).collect();
-                return Err(format!("cue.hazards.{name}: unknown hazard class; use {}", known.join(", ")));
+                return Err(value(
+                    format!("cue.hazards.{name}"),
+                    format!("unknown hazard class; use {}", known.join(", ")),
+                ));
             };
             let segs: Vec<Segment> =
                 v.iter().map(|s| Segment { duration_s: s[0], intensity: s[1], tone_hz: s[2] }).collect();
-            out.hazards.set(class, Pattern::new(&segs).map_err(|e| format!("cue.hazards.{name}: {e}"))?);
+            out.hazards.set(class, Pattern::new(&segs).map_err(|e| value(format!("cue.hazards.{name}"), e))?);
         }
         out.check().map_err(hazard_error)?;
         Ok(out)
@@ -309,7 +363,7 @@ impl Config {
         &mut self,
         given: Option<&str>,
         source: Option<DefaultNoise>,
-    ) -> Result<String, String> {
+    ) -> Result<String, ConfigError> {
         let t = &mut self.tracker;
         let account = match (given, t.noise.trim()) {
             (Some(g), _) => {
@@ -334,14 +388,14 @@ impl Config {
 
     /// The observation noise (`auto` not settled by [`Config::settle_noise`], offline: the
     /// prototype camera's Eq 12).
-    pub fn observation_noise(&self) -> Result<ObservationNoise, String> {
+    pub fn observation_noise(&self) -> Result<ObservationNoise, ConfigError> {
         let n = &self.tracker.noise;
         let spec = if n.trim() == "auto" { "camera" } else { n.as_str() };
-        tuned::parse_noise(spec, Sensor::PROTOTYPE).map_err(|e| format!("tracker.noise {n:?}: {e}"))
+        tuned::parse_noise(spec, Sensor::PROTOTYPE).map_err(|e| value(format!("tracker.noise {n:?}"), e))
     }
 
     /// The hazard finder for this device (its sensor's offset ahead of the wrist, its noise).
-    pub fn hazard_finder(&self) -> Result<vcane_core::discover::HazardFinder, String> {
+    pub fn hazard_finder(&self) -> Result<vcane_core::discover::HazardFinder, ConfigError> {
         let cfg = vcane_core::discover::DiscoverConfig {
             offset_forward_m: self.tracker.offset_forward_m,
             ..vcane_core::discover::DiscoverConfig::DEFAULT
@@ -350,7 +404,7 @@ impl Config {
     }
 
     /// The tracker, for a source that does (`has_pitch`) or does not give pitch.
-    pub fn tracker(&self, has_pitch: bool) -> Result<Tracker<AnyModel>, String> {
+    pub fn tracker(&self, has_pitch: bool) -> Result<Tracker<AnyModel>, ConfigError> {
         let t = &self.tracker;
         let noise = self.observation_noise()?;
         let (model, process_noise) = match (t.model.as_str(), has_pitch) {
@@ -383,15 +437,15 @@ mod tests {
         let text = Config::defaults_toml();
         assert!(text.contains("[cue.patterns]") && text.contains("jump_farther"));
         assert_eq!(Config::from_toml(&text, "c.toml").unwrap(), Config::default());
-        let e = Config::from_toml("[tracker]\ngate = \"high\"\n", "c.toml").unwrap_err();
+        let e = Config::from_toml("[tracker]\ngate = \"high\"\n", "c.toml").unwrap_err().to_string();
         assert!(e.starts_with("c.toml:") && e.contains("gate") || e.contains("invalid type"), "{e}");
-        let e = Config::from_toml("[cue.patterns]\ncrease = []\n", "c.toml").unwrap_err();
+        let e = Config::from_toml("[cue.patterns]\ncrease = []\n", "c.toml").unwrap_err().to_string();
         assert!(e.contains("cue.patterns.crease"), "{e}");
-        let e = Config::from_toml("[tracker]\nmodel = \"magic\"\n", "c.toml").unwrap_err();
+        let e = Config::from_toml("[tracker]\nmodel = \"magic\"\n", "c.toml").unwrap_err().to_string();
         assert!(e.contains("tracker.model"), "{e}");
-        let e = Config::from_toml("[tracker]\noffset_forward_m = nan\n", "c.toml").unwrap_err();
+        let e = Config::from_toml("[tracker]\noffset_forward_m = nan\n", "c.toml").unwrap_err().to_string();
         assert!(e.contains("tracker.offset_forward_m") && e.contains("[-1, 1] m"), "{e}");
-        let e = Config::from_toml("[cue.range]\ntone_hz = [1e9, -200]\n", "c.toml").unwrap_err();
+        let e = Config::from_toml("[cue.range]\ntone_hz = [1e9, -200]\n", "c.toml").unwrap_err().to_string();
         assert!(e.contains("cue.range.tone_hz[0]") && e.contains("[0, 20000] Hz"), "{e}");
     }
 
@@ -431,7 +485,7 @@ mod tests {
         let p = c.patterns().unwrap();
         assert_eq!(p.hazards.get(HazardClass::Wall).segments()[0].tone_hz, 150.0);
         assert_eq!(p.hazards.get(HazardClass::StepUp), Patterns::defaults().hazards.get(HazardClass::StepUp));
-        let err = |t: &str| Config::from_toml(t, "c.toml").unwrap_err();
+        let err = |t: &str| Config::from_toml(t, "c.toml").unwrap_err().to_string();
         let e = err("[cue.hazards]\nstair_up = [[0.1, 1.0, 440.0]]\n");
         assert!(e.contains("cue.hazards.stair_up: unknown hazard class") && e.contains("stairs_up"), "{e}");
         let e = err("[cue.hazards]\nobstacle = [[0.01, 1.0, 440.0], [0.1, 0.0, 0.0], [0.1, 1.0, 440.0]]\n");

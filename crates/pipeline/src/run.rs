@@ -225,7 +225,7 @@ fn switch_tracker(
     tracker: &mut vcane_core::track::Tracker<vcane_core::track::AnyModel>,
     config: &Config,
     with_pitch: bool,
-) -> Result<(), String> {
+) -> Result<(), crate::config::ConfigError> {
     *tracker = config.tracker(with_pitch)?;
     Ok(())
 }
@@ -264,7 +264,7 @@ impl Supervised {
                 Err(mpsc::RecvTimeoutError::Disconnected) => break,
             }
         }
-        (self.sink.finish(), self.latency)
+        (self.sink.finish().map_err(|e| e.to_string()), self.latency)
     }
 
     fn deliver(&mut self, m: &Timed) {
@@ -288,9 +288,9 @@ impl Supervised {
         }
     }
 
-    fn fail(&mut self, e: String) {
+    fn fail(&mut self, e: crate::sink::SinkError) {
         self.failed = Some(Instant::now());
-        let _ = self.events.send(SinkEvent::Failed(self.index, e));
+        let _ = self.events.send(SinkEvent::Failed(self.index, e.to_string()));
     }
 
     fn retry(&mut self) {
@@ -379,7 +379,11 @@ pub type Outputs = (Vec<Feature>, Vec<(f64, Event)>);
 /// The processing stage alone, offline: what `vcane replay` and the tests run. Feeds samples
 /// (and faults, with their sample-clock times) through the tracker and returns the features and
 /// the cue triggers in order.
-pub fn process_offline(config: &Config, has_pitch: bool, inputs: &[Record]) -> Result<Outputs, String> {
+pub fn process_offline(
+    config: &Config,
+    has_pitch: bool,
+    inputs: &[Record],
+) -> Result<Outputs, crate::config::ConfigError> {
     let mut tracker = config.tracker(has_pitch)?;
     let mut finder = config.hazard_finder()?;
     let (mut feats, mut cues) = (Vec::new(), Vec::new());
@@ -442,14 +446,14 @@ pub fn run(
     let mut tracker = match config.tracker(has_pitch) {
         Ok(t) => t,
         Err(e) => {
-            report.error = Some(e);
+            report.error = Some(e.to_string());
             return report;
         }
     };
     let mut finder = match config.hazard_finder() {
         Ok(f) => f,
         Err(e) => {
-            report.error = Some(e);
+            report.error = Some(e.to_string());
             return report;
         }
     };
@@ -464,7 +468,7 @@ pub fn run(
             match SessionWriter::create(p, &header) {
                 Ok(w) => Some(w),
                 Err(e) => {
-                    report.error = Some(e);
+                    report.error = Some(e.to_string());
                     return report;
                 }
             }
@@ -524,7 +528,7 @@ pub fn run(
         if let Some(w) = rec.as_mut()
             && let Err(e) = w.write(&r)
         {
-            report.error.get_or_insert(e);
+            report.error.get_or_insert(e.to_string());
         }
     };
     // The processing stage.
@@ -580,7 +584,7 @@ pub fn run(
                 if pitch_ok {
                     pitch_ok = false;
                     if let Err(e) = switch_tracker(&mut tracker, config, false) {
-                        report.error.get_or_insert(e);
+                        report.error.get_or_insert(e.to_string());
                         break;
                     }
                 }
@@ -592,7 +596,7 @@ pub fn run(
                 if has_pitch && !pitch_ok {
                     pitch_ok = true;
                     if let Err(e) = switch_tracker(&mut tracker, config, true) {
-                        report.error.get_or_insert(e);
+                        report.error.get_or_insert(e.to_string());
                         break;
                     }
                 }

@@ -51,7 +51,7 @@ pub enum Msg {
 }
 
 /// The errors of opening and supervising sinks.
-#[derive(Debug, Error, Clone, PartialEq)]
+#[derive(Debug, Error)]
 pub enum SinkError {
     /// A WAV file's folder does not exist (found when the sink is opened, before the run).
     #[error("cue sink wav:{path}: the folder {folder} does not exist")]
@@ -79,6 +79,31 @@ pub enum SinkError {
         /// The port.
         path: String,
     },
+    /// The cue track's WAV cannot be written.
+    #[error(transparent)]
+    Wav(#[from] vcane_io::wav::WavError),
+    /// A port cannot be opened (the message says which and why).
+    #[error("{0}")]
+    Port(String),
+    /// A write to a device failed.
+    #[error("{path}: cannot write to {what}: {source}")]
+    Write {
+        /// The device (a port path, or stderr).
+        path: String,
+        /// What it is ("the vibration board", "the terminal").
+        what: &'static str,
+        /// Why.
+        source: std::io::Error,
+    },
+    /// A sink name this vcane does not know.
+    #[error("cue sink {spec:?}: use wav:FILE, audio, serial:PORT, terminal or none")]
+    Unknown {
+        /// The name, as given.
+        spec: String,
+    },
+    /// Live sound is not available or failed.
+    #[error("cue sink audio: {0}")]
+    Audio(String),
 }
 
 /// A message with its time on the sample clock and when it left the processing stage.
@@ -97,9 +122,9 @@ pub trait Sink: Send {
     /// The sink as named on the command line (`serial:/dev/ttyACM0`), for messages and records.
     fn name(&self) -> String;
     /// Handle a message.
-    fn handle(&mut self, m: &Timed) -> Result<(), String>;
+    fn handle(&mut self, m: &Timed) -> Result<(), SinkError>;
     /// Called about every 50 ms when no message came (heartbeats, live displays).
-    fn idle(&mut self) -> Result<(), String> {
+    fn idle(&mut self) -> Result<(), SinkError> {
         Ok(())
     }
     /// A message that came while the sink was failed: keep the state in step, write nothing.
@@ -107,11 +132,11 @@ pub trait Sink: Send {
         let _ = m;
     }
     /// Try to bring a failed sink back (reopen its device); `Ok` when it can play again.
-    fn reopen(&mut self) -> Result<(), String> {
+    fn reopen(&mut self) -> Result<(), SinkError> {
         Ok(())
     }
     /// Close; a line for the summary.
-    fn finish(self: Box<Self>) -> Result<String, String>;
+    fn finish(self: Box<Self>) -> Result<String, SinkError>;
 }
 
 fn apply(engine: &mut CueEngine, m: &Timed) {
@@ -158,10 +183,10 @@ impl Sink for WavSink {
     fn skip(&mut self, m: &Timed) {
         apply(&mut self.engine, m);
     }
-    fn reopen(&mut self) -> Result<(), String> {
-        Err(SinkError::CannotResume { path: self.path.clone() }.to_string())
+    fn reopen(&mut self) -> Result<(), SinkError> {
+        Err(SinkError::CannotResume { path: self.path.clone() })
     }
-    fn handle(&mut self, m: &Timed) -> Result<(), String> {
+    fn handle(&mut self, m: &Timed) -> Result<(), SinkError> {
         if self.wav.is_none() {
             self.wav = Some(WavCue::create(Path::new(&self.path), 22_050, m.t_s)?);
         }
@@ -172,7 +197,7 @@ impl Sink for WavSink {
         apply(&mut self.engine, m);
         Ok(())
     }
-    fn finish(self: Box<Self>) -> Result<String, String> {
+    fn finish(self: Box<Self>) -> Result<String, SinkError> {
         match self.wav {
             Some(w) => {
                 let n = w.samples();
@@ -197,8 +222,8 @@ pub struct SerialSink {
 
 impl SerialSink {
     /// Open the board's port (115200 8N1).
-    pub fn open(path: &str, patterns: Patterns, range: RangeCue) -> Result<Self, String> {
-        let port = crate::source::open_port(path, 115_200)?;
+    pub fn open(path: &str, patterns: Patterns, range: RangeCue) -> Result<Self, SinkError> {
+        let port = crate::source::open_port(path, 115_200).map_err(SinkError::Port)?;
         Ok(SerialSink {
             engine: CueEngine::new(patterns, range),
             port: Some(port),
@@ -210,7 +235,7 @@ impl SerialSink {
         })
     }
 
-    fn send(&mut self, t_s: f64) -> Result<(), String> {
+    fn send(&mut self, t_s: f64) -> Result<(), SinkError> {
         let cmd = self.engine.command(t_s);
         for l in self.enc.lines(self.start.elapsed().as_secs_f64(), &cmd) {
             self.write_line(&format!("{l}\n"))?;
@@ -220,19 +245,18 @@ impl SerialSink {
     }
 
     /// Write a line; a port that fails is closed (to be reopened by [`Sink::reopen`]).
-    fn write_line(&mut self, line: &str) -> Result<(), String> {
-        let port =
-            self.port.as_mut().ok_or_else(|| SinkError::NotOpen { path: self.path.clone() }.to_string())?;
-        if let Err(e) = port.write_all(line.as_bytes()) {
+    fn write_line(&mut self, line: &str) -> Result<(), SinkError> {
+        let port = self.port.as_mut().ok_or_else(|| SinkError::NotOpen { path: self.path.clone() })?;
+        if let Err(source) = port.write_all(line.as_bytes()) {
             self.port = None;
-            return Err(format!("{}: cannot write to the vibration board: {e}", self.path));
+            return Err(SinkError::Write { path: self.path.clone(), what: "the vibration board", source });
         }
         Ok(())
     }
 }
 
 impl Sink for SerialSink {
-    fn handle(&mut self, m: &Timed) -> Result<(), String> {
+    fn handle(&mut self, m: &Timed) -> Result<(), SinkError> {
         apply(&mut self.engine, m);
         self.last_t = m.t_s;
         if m.msg == Msg::End {
@@ -249,16 +273,16 @@ impl Sink for SerialSink {
         apply(&mut self.engine, m);
         self.last_t = m.t_s;
     }
-    fn reopen(&mut self) -> Result<(), String> {
-        self.port = Some(crate::source::open_port(&self.path, 115_200)?);
+    fn reopen(&mut self) -> Result<(), SinkError> {
+        self.port = Some(crate::source::open_port(&self.path, 115_200).map_err(SinkError::Port)?);
         self.enc = Encoder::default(); // hello and the whole state again
         Ok(())
     }
-    fn idle(&mut self) -> Result<(), String> {
+    fn idle(&mut self) -> Result<(), SinkError> {
         let t = self.last_t;
         self.send(t)
     }
-    fn finish(self: Box<Self>) -> Result<String, String> {
+    fn finish(self: Box<Self>) -> Result<String, SinkError> {
         Ok(format!("serial {}: {} protocol lines", self.path, self.lines))
     }
 }
@@ -299,9 +323,10 @@ impl Sink for TerminalSink {
     fn name(&self) -> String {
         "terminal".into()
     }
-    fn handle(&mut self, m: &Timed) -> Result<(), String> {
+    fn handle(&mut self, m: &Timed) -> Result<(), SinkError> {
         let mut err = std::io::stderr().lock();
-        let w = |e: std::io::Error| e.to_string();
+        let w =
+            |source: std::io::Error| SinkError::Write { path: "stderr".into(), what: "the terminal", source };
         match &m.msg {
             Msg::Range(r) => {
                 if self.last_draw.is_none_or(|t| t.elapsed().as_millis() >= 100) {
@@ -345,7 +370,7 @@ impl Sink for TerminalSink {
         }
         Ok(())
     }
-    fn finish(self: Box<Self>) -> Result<String, String> {
+    fn finish(self: Box<Self>) -> Result<String, SinkError> {
         Ok(format!("terminal: {} features and {} hazards shown", self.features, self.hazards))
     }
 }
@@ -357,21 +382,19 @@ impl Sink for NoneSink {
     fn name(&self) -> String {
         "none".into()
     }
-    fn handle(&mut self, _: &Timed) -> Result<(), String> {
+    fn handle(&mut self, _: &Timed) -> Result<(), SinkError> {
         Ok(())
     }
-    fn finish(self: Box<Self>) -> Result<String, String> {
+    fn finish(self: Box<Self>) -> Result<String, SinkError> {
         Ok(String::new())
     }
 }
 
 /// Build the sink named by `spec`.
-pub fn open(spec: &str, patterns: Patterns, range: RangeCue) -> Result<Box<dyn Sink>, String> {
+pub fn open(spec: &str, patterns: Patterns, range: RangeCue) -> Result<Box<dyn Sink>, SinkError> {
     let (kind, arg) = spec.split_once(':').unwrap_or((spec, ""));
     Ok(match kind {
-        "wav" if !arg.is_empty() => {
-            Box::new(WavSink::new(Path::new(arg), patterns, range).map_err(|e| e.to_string())?)
-        }
+        "wav" if !arg.is_empty() => Box::new(WavSink::new(Path::new(arg), patterns, range)?),
         "serial" if !arg.is_empty() => Box::new(SerialSink::open(arg, patterns, range)?),
         "terminal" => Box::new(TerminalSink::new()),
         "none" => Box::new(NoneSink),
@@ -379,13 +402,13 @@ pub fn open(spec: &str, patterns: Patterns, range: RangeCue) -> Result<Box<dyn S
         "audio" => Box::new(audio::AudioSink::open(patterns, range)?),
         #[cfg(not(feature = "audio"))]
         "audio" => {
-            return Err(
-                "cue sink audio: this vcane was built without live sound; rebuild with `--features audio` \
-                        (needs libasound2-dev), or use wav:FILE"
+            return Err(SinkError::Audio(
+                "this vcane was built without live sound; rebuild with `--features audio` \
+                 (needs libasound2-dev), or use wav:FILE"
                     .into(),
-            );
+            ));
         }
-        _ => return Err(format!("cue sink {spec:?}: use wav:FILE, audio, serial:PORT, terminal or none")),
+        _ => return Err(SinkError::Unknown { spec: spec.into() }),
     })
 }
 
@@ -401,7 +424,7 @@ mod audio {
     use cpal::traits::{DeviceTrait, HostTrait, StreamTrait};
     use vcane_core::cue::{CueEngine, Patterns, RangeCue};
 
-    use super::{Msg, Sink, Timed, apply};
+    use super::{Msg, Sink, SinkError, Timed, apply};
 
     struct Shared {
         engine: CueEngine,
@@ -416,7 +439,7 @@ mod audio {
     }
 
     impl AudioSink {
-        pub fn open(patterns: Patterns, range: RangeCue) -> Result<Self, String> {
+        pub fn open(patterns: Patterns, range: RangeCue) -> Result<Self, SinkError> {
             let shared =
                 Arc::new(Mutex::new(Shared { engine: CueEngine::new(patterns, range), clock: None }));
             let stop = Arc::new(AtomicBool::new(false));
@@ -425,13 +448,13 @@ mod audio {
             let thread = std::thread::spawn(move || {
                 let host = cpal::default_host();
                 let Some(dev) = host.default_output_device() else {
-                    let _ = tx.send(Err("cue sink audio: no sound output device".into()));
+                    let _ = tx.send(Err("no sound output device".to_string()));
                     return;
                 };
                 let cfg = match dev.default_output_config() {
                     Ok(c) => c,
                     Err(e) => {
-                        let _ = tx.send(Err(format!("cue sink audio: {e}")));
+                        let _ = tx.send(Err(e.to_string()));
                         return;
                     }
                 };
@@ -469,12 +492,12 @@ mod audio {
                 let stream = match stream {
                     Ok(s) => s,
                     Err(e) => {
-                        let _ = tx.send(Err(format!("cue sink audio: {e}")));
+                        let _ = tx.send(Err(e.to_string()));
                         return;
                     }
                 };
                 if let Err(e) = stream.play() {
-                    let _ = tx.send(Err(format!("cue sink audio: {e}")));
+                    let _ = tx.send(Err(e.to_string()));
                     return;
                 }
                 let _ = tx.send(Ok(rate));
@@ -482,7 +505,10 @@ mod audio {
                     std::thread::sleep(Duration::from_millis(20));
                 }
             });
-            let rate = rx.recv().map_err(|_| "cue sink audio: the audio thread failed".to_string())??;
+            let rate = rx
+                .recv()
+                .map_err(|_| SinkError::Audio("the audio thread failed".into()))?
+                .map_err(SinkError::Audio)?;
             Ok(AudioSink { shared, stop, thread: Some(thread), rate })
         }
     }
@@ -491,8 +517,8 @@ mod audio {
         fn name(&self) -> String {
             "audio".into()
         }
-        fn handle(&mut self, m: &Timed) -> Result<(), String> {
-            let mut g = self.shared.lock().map_err(|_| "audio state poisoned".to_string())?;
+        fn handle(&mut self, m: &Timed) -> Result<(), SinkError> {
+            let mut g = self.shared.lock().map_err(|_| SinkError::Audio("its state was poisoned".into()))?;
             g.clock = Some((m.t_s, Instant::now()));
             apply(&mut g.engine, m);
             if m.msg == Msg::End {
@@ -500,7 +526,7 @@ mod audio {
             }
             Ok(())
         }
-        fn finish(mut self: Box<Self>) -> Result<String, String> {
+        fn finish(mut self: Box<Self>) -> Result<String, SinkError> {
             // Let the last pattern play out.
             std::thread::sleep(Duration::from_millis(600));
             self.stop.store(true, Ordering::Relaxed);

@@ -600,7 +600,7 @@ pub fn open(spec: &str, opts: &SourceOptions) -> Result<Box<dyn Source>, String>
             Box::new(SerialLidar::open(arg, model, rate, opts.wait_for_sensor)?)
         }
         "replay" => {
-            let s = vcane_io::session::read_session(Path::new(arg))?;
+            let s = vcane_io::session::read_session(Path::new(arg)).map_err(|e| e.to_string())?;
             let samples: Vec<RangeSample> = s
                 .records
                 .iter()
