@@ -123,6 +123,7 @@ impl Calibrator {
     }
 }
 
+#[cfg(feature = "sim")]
 /// A simulated device, built with a small misalignment, that has calibrated itself on a wall at
 /// 13 known distances from 0.5 to 3.5 m (3 frames each): the sequence settings to render its
 /// frames, its calibration, and how well the fits went.

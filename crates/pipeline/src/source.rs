@@ -489,6 +489,7 @@ pub struct SourceOptions {
     pub wait_for_sensor: bool,
 }
 
+#[cfg(feature = "sim")]
 /// A simulated hand-held sweep in front of `scene`: three cane-like sweeps at 20 deg/s, sensor
 /// 12 cm ahead of the wrist, tremor, pitch from a slightly drifting gyro; with `range_noise`,
 /// camera noise, 0.4 % spurious returns and 1 % dropouts (without, the exact ranges, for the
@@ -553,11 +554,17 @@ pub fn open(spec: &str, opts: &SourceOptions) -> Result<Box<dyn Source>, String>
     };
     let rate = opts.rate_hz.unwrap_or(15.0);
     Ok(match kind {
+        #[cfg(not(feature = "sim"))]
+        "sim" | "sim-camera" => {
+            return Err(format!("source {spec}: this vcane was built without the simulator (feature `sim`)"));
+        }
+        #[cfg(feature = "sim")]
         "sim" => {
             let sc = vcane_sim::library::load(arg).map_err(|e| e.to_string())?;
             let noise = DefaultNoise::camera(vcane_core::Sensor::PROTOTYPE, "the simulated prototype camera");
             Box::new(VecSource::new(simulated_profile(&sc, 1, true)?.measured(), true).with_noise(noise))
         }
+        #[cfg(feature = "sim")]
         "sim-camera" => {
             // The whole device: a self-calibrated simulated camera, frames ranged one by one.
             let sc = vcane_sim::library::load(arg).map_err(|e| e.to_string())?;
@@ -623,6 +630,7 @@ pub fn open(spec: &str, opts: &SourceOptions) -> Result<Box<dyn Source>, String>
     })
 }
 
+#[cfg(feature = "sim")]
 /// The simulator's camera: frames of a simulated pivot rendered one by one, and ranged by the
 /// device's calibrated pipeline (light compensation included), with the gyro's pitch. The whole
 /// chain of the real device, fed by the renderer instead of a camera.
@@ -636,6 +644,7 @@ pub struct SimCamera {
     noise: DefaultNoise,
 }
 
+#[cfg(feature = "sim")]
 impl SimCamera {
     /// Frames of `profile` in `scene` through `calib`; `on_frame` is called after each frame
     /// (progress); `timings` receives (render, ranging) seconds per frame.
@@ -671,6 +680,7 @@ impl SimCamera {
     }
 }
 
+#[cfg(feature = "sim")]
 impl Source for SimCamera {
     fn next(&mut self) -> Step {
         let Some(s) = self.samples.next() else { return Step::End };
