@@ -99,29 +99,57 @@ struct Shared {
     warnings: Vec<String>,
 }
 
+/// Why an IMU cannot be used: each names the option and the value.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+pub enum ImuError {
+    /// An `--imu-mount` item that is not one of the known ones, or out of range.
+    #[error("--imu-mount {spec:?}: {item:?}: {why}")]
+    Mount {
+        /// The whole value.
+        spec: String,
+        /// The item refused.
+        item: String,
+        /// Why.
+        why: &'static str,
+    },
+    /// An `--imu` value that is not `bno08x-rvc:PORT`.
+    #[error("--imu {spec:?}: {why}")]
+    Spec {
+        /// The value.
+        spec: String,
+        /// Why.
+        why: String,
+    },
+    /// The IMU's port cannot be opened.
+    #[error("--imu: {0}")]
+    Port(String),
+}
+
 /// Parse an `--imu-mount` value: comma-separated `axis=x|y`, `flip`, `offset-deg=DEG`,
 /// `gravity=included|removed` (what the IMU's accelerations hold); the empty string is the
 /// default mount.
-pub fn parse_mount(spec: &str) -> Result<ImuMount, String> {
+pub fn parse_mount(spec: &str) -> Result<ImuMount, ImuError> {
     let mut m = ImuMount::default();
     for item in spec.split(',').map(str::trim).filter(|s| !s.is_empty()) {
+        let bad = |why| ImuError::Mount { spec: spec.into(), item: item.into(), why };
         let (k, v) = item.split_once('=').map_or((item, None), |(k, v)| (k.trim(), Some(v.trim())));
         match (k, v) {
             ("axis", Some("x")) => m.beam_axis = BeamAxis::X,
             ("axis", Some("y")) => m.beam_axis = BeamAxis::Y,
             ("flip", None) => m.flip = true,
             ("offset-deg", Some(d)) => {
-                let d: f64 =
-                    d.parse().ok().filter(|d: &f64| d.is_finite() && d.abs() <= 90.0).ok_or(format!(
-                        "--imu-mount {spec:?}: offset-deg={d}: expected degrees within +-90"
-                    ))?;
+                let d: f64 = d
+                    .parse()
+                    .ok()
+                    .filter(|d: &f64| d.is_finite() && d.abs() <= 90.0)
+                    .ok_or(bad("expected degrees within +-90"))?;
                 m.pitch_offset_rad = d.to_radians();
             }
             ("gravity", Some("included")) => m.accel_includes_gravity = true,
             ("gravity", Some("removed")) => m.accel_includes_gravity = false,
             _ => {
-                return Err(format!(
-                    "--imu-mount {spec:?}: {item:?} is not one of axis=x, axis=y, flip, offset-deg=DEG, gravity=included, gravity=removed"
+                return Err(bad(
+                    "not one of axis=x, axis=y, flip, offset-deg=DEG, gravity=included, gravity=removed",
                 ));
             }
         }
@@ -149,15 +177,16 @@ fn lerp_angle(a: f64, b: f64, u: f64) -> f64 {
 
 impl WithImu {
     /// Join the live source `inner` with the IMU `spec` (`bno08x-rvc:PORT`) mounted as `mount`.
-    pub fn open(inner: Box<dyn Source>, spec: &str, mount: ImuMount) -> Result<WithImu, String> {
-        let (kind, path) = spec.split_once(':').ok_or(format!("--imu {spec:?}: use bno08x-rvc:PORT"))?;
+    pub fn open(inner: Box<dyn Source>, spec: &str, mount: ImuMount) -> Result<WithImu, ImuError> {
+        let bad = |why: String| ImuError::Spec { spec: spec.into(), why };
+        let (kind, path) = spec.split_once(':').ok_or_else(|| bad("use bno08x-rvc:PORT".into()))?;
         if kind != "bno08x-rvc" {
-            return Err(format!("--imu {spec:?}: unknown IMU {kind:?} (use bno08x-rvc:PORT)"));
+            return Err(bad(format!("unknown IMU {kind:?} (use bno08x-rvc:PORT)")));
         }
-        let epoch = inner.epoch().ok_or(format!(
-            "--imu {spec}: needs a live range source on the same clock (tfluna:PORT, tfmini-s:PORT, tfmini-plus:PORT)"
-        ))?;
-        let port = open_port(path, bno08x::BAUD).map_err(|e| format!("--imu: {e}"))?;
+        let epoch = inner.epoch().ok_or_else(|| {
+            bad("needs a live range source on the same clock (tfluna:PORT, tfmini-s:PORT, tfmini-plus:PORT)".into())
+        })?;
+        let port = open_port(path, bno08x::BAUD).map_err(ImuError::Port)?;
         let shared = Arc::new(Mutex::new(Shared::default()));
         let stop = Arc::new(AtomicBool::new(false));
         let thread = {
@@ -429,9 +458,9 @@ mod tests {
         assert_eq!(m.beam_axis, BeamAxis::Y);
         assert!(m.flip && !m.accel_includes_gravity);
         assert!((m.pitch_offset_rad - (-2.5f64).to_radians()).abs() < 1e-12);
-        let e = parse_mount("axis=z").unwrap_err();
+        let e = parse_mount("axis=z").unwrap_err().to_string();
         assert!(e.contains("axis=z"), "{e}");
-        assert!(parse_mount("offset-deg=nan").unwrap_err().contains("offset-deg"));
+        assert!(parse_mount("offset-deg=nan").unwrap_err().to_string().contains("offset-deg"));
     }
 
     #[test]
