@@ -540,7 +540,7 @@ pub fn simulated_profile(
     } else {
         NoiseConfig { pitch, seed, ..NoiseConfig::EXACT }
     };
-    vcane_sim::simulate(scene, &motion, &SamplingConfig::default(), &noise)
+    Ok(vcane_sim::simulate(scene, &motion, &SamplingConfig::default(), &noise)?)
 }
 
 /// Build the source named by `spec`.

@@ -13,6 +13,7 @@
 #![warn(missing_docs)]
 
 pub mod camera;
+pub mod error;
 pub mod gait;
 pub mod hazards;
 pub mod library;
@@ -23,6 +24,7 @@ pub mod raycast;
 pub mod scene;
 pub mod sequence;
 
+pub use error::{FreeSpaceError, SimError};
 pub use gait::{Gait, GaitParams, GaitTrace};
 pub use motion::{Hand, Motion, MotionConfig, Pose, Trajectory};
 pub use noise::{AccelNoise, ImuPart, NoiseConfig, PitchNoise, RangeNoise};

@@ -6,6 +6,7 @@
 //! once, from the seed, as phases and frequencies), so the ground truth can locate the exact
 //! instant the beam crosses an edge by bisection.
 
+use crate::error::SimError;
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use std::f64::consts::TAU;
@@ -139,7 +140,11 @@ impl MotionConfig {
     }
 
     /// Check the ranges of every field.
-    pub fn validate(&self) -> Result<(), String> {
+    pub fn validate(&self) -> Result<(), SimError> {
+        self.check().map_err(|m| SimError::invalid("motion", m))
+    }
+
+    fn check(&self) -> Result<(), String> {
         let deg_s = self.omega_rad_s.to_degrees();
         if !(2.0 - 1e-9..=120.0 + 1e-9).contains(&deg_s) {
             return Err(format!("angular speed {deg_s:.3} deg/s is outside 2..=120 deg/s"));
@@ -230,7 +235,7 @@ pub struct Motion {
 
 impl Motion {
     /// Draw the random parts and work out the duration.
-    pub fn new(cfg: MotionConfig) -> Result<Motion, String> {
+    pub fn new(cfg: MotionConfig) -> Result<Motion, SimError> {
         cfg.validate()?;
         let mut rng = ChaCha8Rng::seed_from_u64(cfg.seed ^ 0x6d6f_7469_6f6e);
         let speed_phase = if cfg.speed_variation > 0.0 { rng.random::<f64>() * TAU } else { 0.0 };

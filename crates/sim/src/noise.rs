@@ -6,6 +6,7 @@
 //! grows with distance the way Eq (12) says. Spurious returns (a distractor detected instead of
 //! the spot) land anywhere on the usable part of the sensor; dropouts report no return.
 
+use crate::error::SimError;
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, StandardNormal};
@@ -139,7 +140,11 @@ impl NoiseConfig {
     };
 
     /// Check the ranges of every field.
-    pub fn validate(&self) -> Result<(), String> {
+    pub fn validate(&self) -> Result<(), SimError> {
+        self.check().map_err(|m| SimError::invalid("noise", m))
+    }
+
+    fn check(&self) -> Result<(), String> {
         for (n, v) in [("outlier rate", self.outlier_rate), ("dropout rate", self.dropout_rate)] {
             if !(0.0..=0.5).contains(&v) {
                 return Err(format!("{n} {v} must be in 0..=0.5"));

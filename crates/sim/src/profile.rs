@@ -1,6 +1,7 @@
 //! Range profiles: sample a motion in a scene, apply sensor noise, and work out the ground truth
 //! (every sample at which the beam moves onto another surface, and how).
 
+use crate::error::SimError;
 use serde::Serialize;
 use vcane_core::RangeSample;
 
@@ -28,7 +29,11 @@ impl Default for SamplingConfig {
 
 impl SamplingConfig {
     /// Check the ranges of every field.
-    pub fn validate(&self) -> Result<(), String> {
+    pub fn validate(&self) -> Result<(), SimError> {
+        self.check().map_err(|m| SimError::invalid("sampling", m))
+    }
+
+    fn check(&self) -> Result<(), String> {
         if !(10.0..=1000.0).contains(&self.rate_hz) {
             return Err(format!("sample rate {} Hz is outside 10..=1000 Hz", self.rate_hz));
         }
@@ -271,7 +276,7 @@ pub fn simulate(
     motion: &Motion,
     cfg: &SamplingConfig,
     noise: &NoiseConfig,
-) -> Result<Profile, String> {
+) -> Result<Profile, SimError> {
     cfg.validate()?;
     noise.validate()?;
     let n = (motion.duration_s() * cfg.rate_hz).floor() as usize + 1;
@@ -282,9 +287,7 @@ pub fn simulate(
     for index in 0..n {
         let t_s = index as f64 / cfg.rate_hz;
         let pose = motion.pose(t_s);
-        scene
-            .check_free_space(pose.origin)
-            .map_err(|e| format!("impossible geometry at t = {t_s:.3} s: the sensor {e}"))?;
+        scene.check_free_space(pose.origin).map_err(|source| SimError::Geometry { t_s, source })?;
         let (hit, ret) = look(scene, pose, cfg);
         let seg = ret.and(hit.map(|h| h.segment));
         if let Some((pt, pseg)) = prev
@@ -427,7 +430,7 @@ mod tests {
     fn sensor_inside_the_floor_is_rejected() {
         let scene = library::builtin("curb-up").unwrap();
         let m = Motion::new(MotionConfig::ideal(-0.5, -1.0, -0.2, 0.2)).unwrap();
-        let e = simulate(&scene, &m, &SamplingConfig::default(), &NoiseConfig::EXACT).unwrap_err();
+        let e = simulate(&scene, &m, &SamplingConfig::default(), &NoiseConfig::EXACT).unwrap_err().to_string();
         assert!(e.contains("inside the ground"), "{e}");
     }
 }

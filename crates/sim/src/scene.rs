@@ -25,6 +25,7 @@
 //! material = "asphalt" # optional name, for people
 //! ```
 
+use crate::error::FreeSpaceError;
 use std::fmt;
 
 use serde::Deserialize;
@@ -330,19 +331,16 @@ impl Scene {
 
     /// Check that a point is in free space above the ground: the sensor must not be inside the
     /// floor or beyond the scene's ends.
-    pub fn check_free_space(&self, point: [f64; 2]) -> Result<(), String> {
-        match self.ground_height_m(point[0]) {
-            None => Err(format!(
-                "point ({:.3}, {:.3}) m is outside the scene, which spans x = {:.3} .. {:.3} m",
-                point[0],
-                point[1],
-                self.segments[0].from[0],
-                self.segments[self.segments.len() - 1].to[0]
-            )),
-            Some(g) if point[1] <= g => Err(format!(
-                "point ({:.3}, {:.3}) m is inside the ground (ground height there is {:.3} m)",
-                point[0], point[1], g
-            )),
+    pub fn check_free_space(&self, point: [f64; 2]) -> Result<(), FreeSpaceError> {
+        let [x_m, y_m] = point;
+        match self.ground_height_m(x_m) {
+            None => Err(FreeSpaceError::Outside {
+                x_m,
+                y_m,
+                from_m: self.segments[0].from[0],
+                to_m: self.segments[self.segments.len() - 1].to[0],
+            }),
+            Some(g) if y_m <= g => Err(FreeSpaceError::InsideGround { x_m, y_m, ground_m: g }),
             Some(_) => Ok(()),
         }
     }
@@ -371,8 +369,8 @@ to = [2.0, 0.15]
         assert_eq!(s.ground_height_m(2.0), Some(0.15));
         assert_eq!(s.ground_height_m(1.0), Some(0.0));
         assert!(s.check_free_space([0.0, 1.0]).is_ok());
-        assert!(s.check_free_space([0.0, -0.1]).unwrap_err().contains("inside the ground"));
-        assert!(s.check_free_space([5.0, 1.0]).unwrap_err().contains("outside the scene"));
+        assert!(s.check_free_space([0.0, -0.1]).unwrap_err().to_string().contains("inside the ground"));
+        assert!(s.check_free_space([5.0, 1.0]).unwrap_err().to_string().contains("outside the scene"));
     }
 
     #[test]
