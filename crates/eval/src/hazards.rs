@@ -7,6 +7,7 @@
 //! for the tuning one; the sweep's pitch range is drawn the same way for every class (nothing in
 //! the sweep tells which class made it).
 
+use crate::error::EvalError;
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::Serialize;
@@ -54,7 +55,7 @@ fn draw(rng: &mut ChaCha8Rng, (lo, hi): (f64, f64)) -> f64 {
 }
 
 /// A generated scene of class `class`, its parameters drawn for `split`.
-pub fn generate_scene(class: SceneClass, split: Split, seed: u64) -> Result<Scene, String> {
+pub fn generate_scene(class: SceneClass, split: Split, seed: u64) -> Result<Scene, EvalError> {
     let mut rng = ChaCha8Rng::seed_from_u64(seed ^ 0x5ce_e5ce);
     let r = |t: (f64, f64), h: (f64, f64)| if split == Split::Tune { t } else { h };
     let edge = draw(&mut rng, r((1.2, 2.2), (1.0, 2.6)));
@@ -111,7 +112,7 @@ pub fn generate_scene(class: SceneClass, split: Split, seed: u64) -> Result<Scen
     for (kind, x, y) in segs {
         toml.push_str(&format!("[[segment]]\nkind = \"{kind}\"\nto = [{x}, {y}]\n"));
     }
-    Scene::from_toml(&toml, &format!("generated:{}", class.name())).map_err(|e| e.to_string())
+    Ok(Scene::from_toml(&toml, &format!("generated:{}", class.name()))?)
 }
 
 /// What the discoverer is given.

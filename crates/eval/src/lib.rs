@@ -10,6 +10,7 @@
 
 pub mod accuracy;
 pub mod detectors;
+pub mod error;
 pub mod figures;
 pub mod hazards;
 pub mod plot;

@@ -3,6 +3,7 @@
 //! ([`render_svg_panels`]); a series longer than [`MAX_POINTS`] is decimated as it is drawn, so
 //! that a million samples still give a small file.
 
+use crate::error::EvalError;
 use std::path::Path;
 
 use plotters::prelude::*;
@@ -132,23 +133,27 @@ fn bounds(series: &[Series], y_fixed: Option<(f64, f64)>) -> ((f64, f64), (f64, 
 }
 
 /// Render `chart` to an SVG file at `path` (written atomically).
-pub fn render_svg(chart: &Chart, path: &Path) -> Result<(), String> {
+pub fn render_svg(chart: &Chart, path: &Path) -> Result<(), EvalError> {
     render_svg_panels(std::slice::from_ref(chart), path)
 }
 
 /// Render charts side by side (each 900 x 560) into one SVG file at `path`.
-pub fn render_svg_panels(charts: &[Chart], path: &Path) -> Result<(), String> {
+pub fn render_svg_panels(charts: &[Chart], path: &Path) -> Result<(), EvalError> {
     let mut svg = String::new();
     {
         let n = charts.len().max(1) as u32;
         let root = SVGBackend::with_string(&mut svg, (900 * n, 560)).into_drawing_area();
-        let err = |e: &dyn std::fmt::Display| format!("cannot draw {}: {e}", path.display());
+        let err = |e: &dyn std::fmt::Display| EvalError::Draw {
+            path: path.display().to_string(),
+            message: e.to_string(),
+        };
         for (chart, area) in charts.iter().zip(root.split_evenly((1, n as usize))) {
             draw(chart, &area).map_err(|e| err(&e))?;
         }
         root.present().map_err(|e| err(&e))?;
     }
-    vcane_io::write_atomic(path, svg.as_bytes()).map_err(|e| format!("cannot write {}: {e}", path.display()))
+    vcane_io::write_atomic(path, svg.as_bytes())
+        .map_err(|e| EvalError::Write { path: path.display().to_string(), message: e.to_string() })
 }
 
 fn draw<DB: DrawingBackend>(

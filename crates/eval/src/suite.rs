@@ -1,6 +1,7 @@
 //! The evaluation suite: generated sweeps over built-in scenes, trajectories, angular speeds,
 //! sensors and hands, each scored against the simulator's truth for every detector.
 
+use crate::error::EvalError;
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::Serialize;
@@ -169,7 +170,7 @@ pub fn hand_imu_dir() -> Option<std::path::PathBuf> {
 }
 
 /// The real traces, loaded once (`None` when the folder is absent).
-pub fn traces() -> Result<Option<&'static [Arc<GaitTrace>]>, String> {
+pub fn traces() -> Result<Option<&'static [Arc<GaitTrace>]>, EvalError> {
     static TRACES: OnceLock<Result<Option<Vec<Arc<GaitTrace>>>, String>> = OnceLock::new();
     TRACES
         .get_or_init(|| match hand_imu_dir() {
@@ -180,7 +181,7 @@ pub fn traces() -> Result<Option<&'static [Arc<GaitTrace>]>, String> {
         })
         .as_ref()
         .map(|o| o.as_deref())
-        .map_err(Clone::clone)
+        .map_err(|e| EvalError::Traces(e.clone()))
 }
 
 /// Scenes with hazards (and the ramp, whose gentle creases are neutral).
@@ -251,8 +252,8 @@ fn imu(rng: &mut ChaCha8Rng, split: Split) -> (PitchNoise, AccelNoise) {
 
 impl RunSpec {
     /// Simulate the run.
-    pub fn simulate(&self) -> Result<(Profile, Drawn), String> {
-        let scene = library::builtin(self.scene).map_err(|e| e.to_string())?;
+    pub fn simulate(&self) -> Result<(Profile, Drawn), EvalError> {
+        let scene = library::builtin(self.scene)?;
         self.simulate_in(scene).map(|(p, d, _)| (p, d))
     }
 
@@ -261,7 +262,7 @@ impl RunSpec {
     pub fn simulate_in(
         &self,
         mut scene: vcane_sim::Scene,
-    ) -> Result<(Profile, Drawn, vcane_sim::Scene), String> {
+    ) -> Result<(Profile, Drawn, vcane_sim::Scene), EvalError> {
         let d = scene.device;
         let mut rng = ChaCha8Rng::seed_from_u64(self.seed.wrapping_mul(0x9e37_79b9_7f4a_7c15) ^ 0x5eed);
         let span = (d.pitch_end_deg - d.pitch_start_deg).to_radians();
@@ -302,7 +303,8 @@ impl RunSpec {
             HandClass::WalkTrace | HandClass::WalkGait => {
                 walk_m_s = draw(&mut rng, split.range((0.7, 1.3), (0.5, 1.5)));
                 let gait = if self.hand == HandClass::WalkTrace {
-                    let all = traces()?.ok_or("the hand-imu traces are absent (../shared/data/hand-imu)")?;
+                    let all = traces()?
+                        .ok_or_else(|| EvalError::Traces("absent (../shared/data/hand-imu)".into()))?;
                     let mine: Vec<&Arc<GaitTrace>> = all
                         .iter()
                         .enumerate()

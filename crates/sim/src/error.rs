@@ -7,7 +7,7 @@ pub enum SimError {
     /// A setting out of its range; `config` names the settings it belongs to.
     #[error("{message}")]
     Invalid {
-        /// `motion`, `noise` or `sampling`.
+        /// `motion`, `trajectory`, `noise` or `sampling`.
         config: &'static str,
         /// What is wrong, with the value and the allowed range.
         message: String,

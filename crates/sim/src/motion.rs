@@ -29,7 +29,11 @@ pub enum Trajectory {
 
 impl Trajectory {
     /// Parse `up`, `up-down` or `sweeps:N`.
-    pub fn parse(text: &str) -> Result<Trajectory, String> {
+    pub fn parse(text: &str) -> Result<Trajectory, SimError> {
+        Self::parse_text(text).map_err(|m| SimError::invalid("trajectory", m))
+    }
+
+    fn parse_text(text: &str) -> Result<Trajectory, String> {
         match text {
             "up" => Ok(Trajectory::Up),
             "up-down" | "updown" => Ok(Trajectory::UpDown),

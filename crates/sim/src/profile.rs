@@ -430,7 +430,8 @@ mod tests {
     fn sensor_inside_the_floor_is_rejected() {
         let scene = library::builtin("curb-up").unwrap();
         let m = Motion::new(MotionConfig::ideal(-0.5, -1.0, -0.2, 0.2)).unwrap();
-        let e = simulate(&scene, &m, &SamplingConfig::default(), &NoiseConfig::EXACT).unwrap_err().to_string();
+        let e =
+            simulate(&scene, &m, &SamplingConfig::default(), &NoiseConfig::EXACT).unwrap_err().to_string();
         assert!(e.contains("inside the ground"), "{e}");
     }
 }
