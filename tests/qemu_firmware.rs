@@ -5,6 +5,14 @@
 //! and then silences the UART: the firmware must play the fault pattern, never a stale range,
 //! and recover.
 //!
+//! With a BNO08x (UART-RVC frames on the second channel), the firmware joins the pitch to each
+//! lidar sample and tracks with the known-angle model; the host's answer is the pipeline's own
+//! processing stage (`vcane_pipeline::process_offline`, which switches trackers at the IMU's
+//! faults as `vcane run` does) fed the samples as the firmware's join (`firmware/src/imu.rs`,
+//! included here and checked against `vcane_pipeline::imu`) pairs them. A session whose IMU
+//! stalls and later garbles must give the IMU fault, range-only tracking without any pitch
+//! meanwhile, and the recovery.
+//!
 //! Needs `qemu-system-arm` and the `thumbv7em-none-eabihf` target: without QEMU the QEMU tests
 //! skip with a message, except under `CI=true`, where they fail.
 
@@ -21,13 +29,18 @@ use vcane_sim::{
 };
 
 #[allow(dead_code)]
+#[path = "../firmware/src/imu.rs"]
+mod imu;
+#[allow(dead_code)]
 #[path = "../firmware/src/session.rs"]
 mod session;
 #[allow(dead_code)]
 #[path = "../firmware/src/settings.rs"]
 mod settings;
 
-use session::{CHANNEL_LIDAR, Record};
+use session::{CHANNEL_IMU, CHANNEL_LIDAR, Record};
+use vcane_core::wire::bno08x;
+use vcane_io::session::Record as SessionRecord;
 
 const QEMU: &str = "qemu-system-arm";
 /// TF-Luna chip temperature field for 25 C.
@@ -83,9 +96,9 @@ fn firmware_elf() -> &'static Path {
     }
 }
 
-/// Write a session file.
-fn write_session(path: &Path, records: &[Record]) {
-    let mut bytes = session::MAGIC.to_vec();
+/// Write a session file (`imu`: the device has an IMU).
+fn write_session(path: &Path, imu: bool, records: &[Record]) {
+    let mut bytes = session::header(imu).to_vec();
     let mut buf = [0u8; session::HEADER_LEN + session::MAX_PAYLOAD];
     for r in records {
         let n = r.encode(&mut buf);
@@ -106,6 +119,11 @@ fn frame(range_m: Option<f64>) -> [u8; wire::FRAME_LEN] {
 /// A simulated lidar pivot: 100 Hz, 1 cm + 0.5 % noise, a real hand (12 cm ahead of the wrist,
 /// 0.3 deg tremor, +-20 % speed), dropouts and spurious returns.
 fn simulate(scene: &str, trajectory: &str, seed: u64) -> Vec<RangeSample> {
+    simulate_with(scene, trajectory, seed, PitchNoise::default())
+}
+
+/// As [`simulate`], with the pitch read as `pitch` says.
+fn simulate_with(scene: &str, trajectory: &str, seed: u64, pitch: PitchNoise) -> Vec<RangeSample> {
     let scene = vcane_sim::library::load(scene).unwrap();
     let d = scene.device;
     let motion = Motion::new(MotionConfig {
@@ -133,7 +151,7 @@ fn simulate(scene: &str, trajectory: &str, seed: u64) -> Vec<RangeSample> {
         range: RangeNoise::Lidar { sigma_m: 0.01, relative: 0.005 },
         outlier_rate: 0.004,
         dropout_rate: 0.01,
-        pitch: PitchNoise::default(),
+        pitch,
         accel: None,
         seed,
     };
@@ -241,7 +259,7 @@ fn qemu_firmware_announces_the_host_trackers_features() {
     // The session is written even without QEMU, for `cargo run --release` in firmware/.
     let records = lidar_session(&[simulate("curb-up", "sweeps:2", 3), simulate("stairs-up", "up-down", 5)]);
     let path = sessions_dir().join("curb-stairs.vfs");
-    write_session(&path, &records);
+    write_session(&path, false, &records);
     let host = host_features(&records);
     assert!(host.len() >= 8, "the session should hold features: {host:?}");
     if !have_qemu() {
@@ -257,6 +275,7 @@ fn qemu_firmware_announces_the_host_trackers_features() {
     assert_eq!(field(&out, "summary", "features"), host.len() as u64);
     assert_eq!(field(&out, "summary", "faults"), 0);
     assert_eq!(field(&out, "parser", "checksum_errors"), 0);
+    assert_eq!((field(&out, "imu ", "fitted"), field(&out, "imu ", "with_pitch")), (0, 0));
     // The cues reached the motor: every feature's pattern started, the duty went up.
     assert!(field(&out, "motor", "max_duty") > 0);
     assert!(field(&out, "patterns", "jump_nearer") + field(&out, "patterns", "crease") > 0);
@@ -304,7 +323,7 @@ fn qemu_firmware_faults_on_a_silent_or_garbled_uart_and_recovers() {
     let recover_2 = t_us;
     frames(50, &mut t_us, &mut records);
     let path = sessions_dir().join("faults.vfs");
-    write_session(&path, &records);
+    write_session(&path, false, &records);
     if !have_qemu() {
         return;
     }
@@ -339,23 +358,32 @@ fn qemu_firmware_session_format_round_trips_and_rejects_bad_files() {
     ];
     let dir = tempfile::tempdir().unwrap();
     let p = dir.path().join("s.vfs");
-    write_session(&p, &records);
-    let bytes = std::fs::read(&p).unwrap();
-    let read_all = |b: &[u8]| -> Result<Vec<Record>, session::SessionError> {
+    let read_all = |b: &[u8]| -> Result<(bool, Vec<Record>), session::SessionError> {
         let mut r = session::Reader::new(b);
         let mut v = Vec::new();
         while let Some(x) = r.next_record()? {
             v.push(x);
         }
-        Ok(v)
+        Ok((r.imu_fitted(), v))
     };
-    assert_eq!(read_all(&bytes).unwrap(), records);
-    assert_eq!(read_all(&bytes[..bytes.len() - 1]), Err(session::SessionError::Truncated));
-    assert_eq!(read_all(b"VCSESS02"), Err(session::SessionError::BadMagic));
+    for imu in [false, true] {
+        write_session(&p, imu, &records);
+        let bytes = std::fs::read(&p).unwrap();
+        assert_eq!(read_all(&bytes).unwrap(), (imu, records.clone()));
+        assert_eq!(read_all(&bytes[..bytes.len() - 1]), Err(session::SessionError::Truncated));
+        let mut bad = bytes.clone();
+        bad[9 + 4] = 7; // unknown channel
+        assert_eq!(read_all(&bad), Err(session::SessionError::BadRecord));
+        // The first version (no flags byte) is a device without IMU.
+        let mut v1 = session::MAGIC_V1.to_vec();
+        v1.extend_from_slice(&bytes[9..]);
+        assert_eq!(read_all(&v1).unwrap(), (false, records.clone()));
+    }
+    assert_eq!(read_all(b"VCSESS02"), Err(session::SessionError::BadMagic), "no flags byte");
+    assert_eq!(read_all(b"VCSESS02\x02"), Err(session::SessionError::BadMagic), "unknown flag");
+    assert_eq!(read_all(b"VCSESS03\x00"), Err(session::SessionError::BadMagic));
     assert_eq!(read_all(b"VC"), Err(session::SessionError::BadMagic));
-    let mut bad = bytes.clone();
-    bad[8 + 4] = 7; // unknown channel
-    assert_eq!(read_all(&bad), Err(session::SessionError::BadRecord));
+    assert_eq!(read_all(b"VCSESS02\x01").unwrap(), (true, vec![]));
     assert_eq!(session::seconds(1_500_000), 1.5);
 }
 
@@ -369,4 +397,340 @@ fn qemu_firmware_runs_the_pipelines_tracker_for_a_lidar_without_imu() {
     let fw = tuned::tracker(&settings::range_only());
     assert_eq!(host.config(), fw.config());
     assert_eq!(host.model(), fw.model());
+}
+
+/// Time of the IMU's frames after the lidar's (the two UARTs are not in step), microseconds.
+const IMU_LAG_US: u64 = 4_000;
+
+/// A BNO08x UART-RVC frame for a pitch, the device still (gravity along the IMU's up).
+fn imu_frame(index: u8, pitch_rad: f64) -> [u8; bno08x::FRAME_LEN] {
+    let p = pitch_rad.to_degrees();
+    let (s, c) = pitch_rad.sin_cos();
+    let g = |x: f64| (1000.0 * x).round() as i16;
+    bno08x::encode(index, [1234, (100.0 * p).round() as i16, -50], [g(s), 0, g(c)])
+}
+
+/// The lidar's frames of simulated pivots (as [`lidar_session`]) with the IMU's frames of their
+/// pitch, [`IMU_LAG_US`] after each lidar frame (the pitch interpolated to that time), except
+/// where `imu_at(sample)` says otherwise: `Some(true)` a good frame, `Some(false)` a frame
+/// with a bad checksum, `None` none.
+fn imu_session(parts: &[Vec<RangeSample>], imu_at: impl Fn(usize) -> Option<bool>) -> Vec<Record> {
+    let mut out = Vec::new();
+    let mut t_us = 10_000u64;
+    let mut k = 0usize;
+    let mut index = 0u8;
+    for part in parts {
+        for (i, s) in part.iter().enumerate() {
+            out.push(Record::new(t_us, CHANNEL_LIDAR, &frame(s.range_m)));
+            let p0 = s.pitch_rad.unwrap();
+            let p1 = part.get(i + 1).and_then(|n| n.pitch_rad).unwrap_or(p0);
+            let pitch = p0 + (p1 - p0) * IMU_LAG_US as f64 / 10_000.0;
+            if let Some(good) = imu_at(k) {
+                let mut f = imu_frame(index, pitch);
+                if !good {
+                    f[18] = f[18].wrapping_add(1);
+                }
+                out.push(Record::new(t_us + IMU_LAG_US, CHANNEL_IMU, &f));
+            }
+            index = index.wrapping_add(1);
+            k += 1;
+            t_us += 10_000;
+        }
+    }
+    out
+}
+
+/// What the firmware's join makes of a session, as the pipeline's session records: the samples
+/// with their pitch, the IMU's faults and recoveries (fed in the firmware's order: every record
+/// in turn, the waiting samples let go before each record, after each IMU frame and each lidar
+/// reading, and all of them at the end).
+fn joined(records: &[Record], fitted: bool) -> Vec<SessionRecord> {
+    let mut join = imu::ImuJoin::new(fitted, settings::IMU_MOUNT);
+    let mut lidar = BenewakeParser::new(LidarModel::TfLuna);
+    let mut out = Vec::new();
+    let emit = |j: imu::Joined, out: &mut Vec<SessionRecord>| {
+        let imu = Some("imu".to_string());
+        match j.event {
+            Some(imu::ImuEvent::Fault { t_s, trouble }) => {
+                out.push(SessionRecord::Fault { t_s, message: trouble.name().into(), sensor: imu })
+            }
+            Some(imu::ImuEvent::Recovered { t_s }) => out.push(SessionRecord::Recovered { t_s, sensor: imu }),
+            None => {}
+        }
+        let s = j.sample;
+        out.push(SessionRecord::Sample {
+            t_s: s.t_s,
+            range_m: s.range_m,
+            pitch_rad: s.pitch_rad,
+            accel_m_s2: s.accel_m_s2,
+        });
+    };
+    for r in records {
+        let t = session::seconds(r.t_us);
+        while let Some(j) = join.release(t) {
+            emit(j, &mut out);
+        }
+        for &b in r.bytes() {
+            if r.channel == CHANNEL_IMU {
+                if join.push_byte(b, t) == Some(imu::Frame::Good) {
+                    while let Some(j) = join.release(t) {
+                        emit(j, &mut out);
+                    }
+                }
+            } else if let Some(reading) = lidar.push(b) {
+                if let Some(j) = join.push_sample(t, reading.range_m) {
+                    emit(j, &mut out);
+                }
+                while let Some(j) = join.release(t) {
+                    emit(j, &mut out);
+                }
+            }
+        }
+    }
+    while let Some(j) = join.flush() {
+        emit(j, &mut out);
+    }
+    out
+}
+
+/// The pipeline's configuration for `vcane run --source tfluna:PORT --imu bno08x-rvc:PORT`
+/// with the TF-Luna's measured noise.
+fn pipeline_config() -> vcane_pipeline::Config {
+    let mut c = vcane_pipeline::Config::default();
+    c.tracker.noise = "const:0.01,0.005".into();
+    c
+}
+
+/// The host's features for a session with an IMU: the joined samples through the pipeline's
+/// processing stage; `(index over all samples, kind)`.
+fn host_features_with_imu(joined: &[SessionRecord]) -> Vec<(u64, String)> {
+    let (features, _) = vcane_pipeline::process_offline(&pipeline_config(), true, joined).unwrap();
+    let times: Vec<f64> = joined
+        .iter()
+        .filter_map(|r| match r {
+            SessionRecord::Sample { t_s, .. } => Some(*t_s),
+            _ => None,
+        })
+        .collect();
+    features
+        .iter()
+        .map(|f| {
+            let i = times.iter().position(|&t| t == f.t_s).expect("a feature's sample");
+            (i as u64, f.kind.name().to_string())
+        })
+        .collect()
+}
+
+fn pitched(joined: &[SessionRecord]) -> u64 {
+    joined.iter().filter(|r| matches!(r, SessionRecord::Sample { pitch_rad: Some(_), .. })).count() as u64
+}
+
+/// `(kind, t_s)` of the IMU's faults and recoveries among the joined records.
+fn imu_events(joined: &[SessionRecord]) -> Vec<(&'static str, f64)> {
+    joined
+        .iter()
+        .filter_map(|r| match r {
+            SessionRecord::Fault { t_s, .. } => Some(("fault", *t_s)),
+            SessionRecord::Recovered { t_s, .. } => Some(("recovered", *t_s)),
+            _ => None,
+        })
+        .collect()
+}
+
+/// `(kind, t_s)` of the firmware's `imu_fault` / `imu_recovered` lines.
+fn firmware_imu_events(out: &str) -> Vec<(&'static str, f64)> {
+    out.lines()
+        .filter_map(|l| {
+            let kind = if l.starts_with("imu_fault ") {
+                "fault"
+            } else if l.starts_with("imu_recovered ") {
+                "recovered"
+            } else {
+                return None;
+            };
+            let t = l.split_whitespace().find_map(|w| w.strip_prefix("t_s=")).unwrap();
+            Some((kind, t.parse().unwrap()))
+        })
+        .collect()
+}
+
+fn pitch_noise() -> PitchNoise {
+    PitchNoise { sigma_rad: 0.0005, ..PitchNoise::default() }
+}
+
+#[test]
+fn qemu_firmware_with_the_imu_announces_the_pipelines_features() {
+    let parts = [
+        simulate_with("curb-up", "sweeps:2", 3, pitch_noise()),
+        simulate_with("stairs-up", "up-down", 5, pitch_noise()),
+    ];
+    let records = imu_session(&parts, |_| Some(true));
+    let path = sessions_dir().join("curb-stairs-imu.vfs");
+    write_session(&path, true, &records);
+    let joined = joined(&records, true);
+    let n = parts.iter().map(Vec::len).sum::<usize>() as u64;
+    assert_eq!(imu_events(&joined), [], "a steady IMU is never in a fault");
+    // Every sample has the IMU's pitch but the first (it comes before the IMU's first frame and,
+    // as in the pipeline, waits only for an IMU that is already talking).
+    let no_pitch: Vec<usize> = joined
+        .iter()
+        .filter(|r| matches!(r, SessionRecord::Sample { .. }))
+        .enumerate()
+        .filter(|(_, r)| matches!(r, SessionRecord::Sample { pitch_rad: None, .. }))
+        .map(|(i, _)| i)
+        .collect();
+    assert_eq!(no_pitch, [0], "samples without the IMU's pitch");
+    let host = host_features_with_imu(&joined);
+    assert!(host.len() >= 8, "the session should hold features: {host:?}");
+    // The known-angle tracker sees these edges: not the range-only one's answer.
+    let range_only = host_features(&records);
+    assert_ne!(host, range_only, "the pitch made no difference");
+    if !have_qemu() {
+        return;
+    }
+    let out = run_qemu(&path);
+    for l in out.lines().filter(|l| !l.starts_with("feature ")) {
+        eprintln!("firmware: {l}");
+    }
+    assert_eq!(firmware_features(&out), host, "the firmware's features differ from the pipeline's");
+    assert_eq!(field(&out, "summary", "samples"), n);
+    assert_eq!(field(&out, "summary", "faults"), 0);
+    assert_eq!(field(&out, "imu ", "fitted"), 1);
+    assert_eq!(field(&out, "imu ", "frames"), n);
+    assert_eq!(field(&out, "imu ", "faults"), 0);
+    assert_eq!(field(&out, "imu ", "with_pitch"), n - 1);
+    assert_eq!(field(&out, "imu ", "checksum_errors"), 0);
+    assert_eq!(field(&out, "imu ", "lost"), 0);
+    let per = field(&out, "summary", "cycles_per_sample");
+    let per_frame = field(&out, "imu ", "cycles_per_frame");
+    assert!(per > 0 && per_frame > 0, "no cycles counted");
+    eprintln!(
+        "with the IMU: instructions per sample {per} (max {}), per IMU frame {per_frame} (max {}); headroom at 64 MHz / 100 Hz: {:.1}x (mean, sample and frame)",
+        field(&out, "summary", "max_cycles_per_sample"),
+        field(&out, "imu ", "max_cycles_per_frame"),
+        640_000.0 / (per + per_frame) as f64
+    );
+}
+
+#[test]
+fn qemu_firmware_falls_back_to_range_only_when_the_imu_stalls_or_garbles() {
+    // curb-up sweeps: the IMU goes silent for 0.4 s from sample 300, sends frames with bad
+    // checksums for 0.3 s from sample 900, and is fine otherwise.
+    let parts = [simulate_with("curb-up", "sweeps:2", 3, pitch_noise())];
+    let n = parts[0].len();
+    assert!(n > 1300, "{n} samples");
+    let imu_at = |k: usize| match k {
+        300..340 => None,
+        900..930 => Some(false),
+        _ => Some(true),
+    };
+    let records = imu_session(&parts, imu_at);
+    let path = sessions_dir().join("imu-faults.vfs");
+    write_session(&path, true, &records);
+    let joined = joined(&records, true);
+    let events = imu_events(&joined);
+    // The stall: declared at the first sample more than STALL_S after the last frame (that of
+    // sample 299, 4 ms after it), never with a pitch meanwhile; back RECOVER_FRAMES frames after
+    // they resume; the same for the garbage, declared at the second rejected frame.
+    let t = |k: usize| 0.01 + 0.01 * k as f64;
+    assert_eq!(events.len(), 4, "{events:?}");
+    assert_eq!(events[0].0, "fault");
+    assert!((events[0].1 - t(299) - 0.004 - imu::STALL_S).abs() <= 0.0101, "{events:?}");
+    assert_eq!(events[1].0, "recovered");
+    assert!((events[1].1 - t(340 + imu::RECOVER_FRAMES - 1)).abs() <= 0.0101, "{events:?}");
+    assert_eq!(events[2].0, "fault");
+    // Sample 900 waits WAIT_S for a good frame and meanwhile two rejected ones arrive.
+    assert!(events[2].1 >= t(900) - 1e-9 && events[2].1 <= t(902) + 1e-9, "{events:?}");
+    assert_eq!(events[3].0, "recovered");
+    let mut in_fault = false;
+    for r in &joined {
+        match r {
+            SessionRecord::Fault { .. } => in_fault = true,
+            SessionRecord::Recovered { .. } => in_fault = false,
+            SessionRecord::Sample { pitch_rad, .. } => {
+                assert!(!(in_fault && pitch_rad.is_some()), "a stale pitch")
+            }
+            _ => {}
+        }
+    }
+    let host = host_features_with_imu(&joined);
+    if !have_qemu() {
+        return;
+    }
+    let out = run_qemu(&path);
+    eprintln!("{}", out.lines().filter(|l| !l.starts_with("feature ")).collect::<Vec<_>>().join("\n"));
+    assert_eq!(firmware_imu_events(&out), events);
+    assert_eq!(firmware_features(&out), host, "the firmware's features differ from the pipeline's");
+    assert_eq!(field(&out, "summary", "samples"), n as u64);
+    assert_eq!(field(&out, "imu ", "faults"), 2);
+    assert_eq!(field(&out, "imu ", "recoveries"), 2);
+    assert_eq!(field(&out, "imu ", "checksum_errors"), 30);
+    assert_eq!(field(&out, "imu ", "pitch_in_imu_fault"), 0, "a stale pitch during an IMU fault");
+    assert_eq!(field(&out, "imu ", "with_pitch"), pitched(&joined));
+    assert!(field(&out, "imu ", "with_pitch") < n as u64 - 60);
+    // Each IMU fault played the fault pattern; the lidar itself never faulted.
+    assert!(field(&out, "patterns", "fault") >= 2);
+    assert_eq!(field(&out, "summary", "faults"), 0);
+}
+
+#[test]
+fn qemu_firmware_with_an_imu_that_never_speaks_tracks_range_only() {
+    // A device built with the IMU whose UART stays silent: a fault half a second after boot,
+    // then exactly the range-only tracker (a new track from there).
+    let parts = [simulate("stairs-up", "up-down", 5)];
+    let records = lidar_session(&parts);
+    let joined = joined(&records, true);
+    let events = imu_events(&joined);
+    assert_eq!(events.len(), 1);
+    assert!(events[0].1 > imu::FIRST_FRAME_S && events[0].1 <= imu::FIRST_FRAME_S + 0.0101, "{events:?}");
+    assert_eq!(pitched(&joined), 0);
+    let path = sessions_dir().join("imu-silent.vfs");
+    write_session(&path, true, &records);
+    let host = host_features_with_imu(&joined);
+    assert!(!host.is_empty());
+    if !have_qemu() {
+        return;
+    }
+    let out = run_qemu(&path);
+    assert_eq!(firmware_imu_events(&out), events);
+    assert_eq!(firmware_features(&out), host);
+    assert!(out.contains("imu_fault t_s=0.51") && out.contains("trouble=never_started"), "{out}");
+}
+
+#[test]
+fn qemu_firmware_joins_the_imu_as_the_pipeline_does() {
+    use vcane_pipeline::imu as p;
+    assert_eq!(
+        (imu::STALL_S, imu::FIRST_FRAME_S, imu::GARBLED_WINDOW_S, imu::HOLD_S, imu::WAIT_S),
+        (p::STALL_S, p::FIRST_FRAME_S, p::GARBLED_WINDOW_S, p::HOLD_S, p::WAIT_S)
+    );
+    assert_eq!((imu::GARBLED_FRAMES, imu::RECOVER_FRAMES), (p::GARBLED_FRAMES, p::RECOVER_FRAMES));
+    assert_eq!((imu::RvcClock::GAIN, imu::RvcClock::RESET_S), (p::RvcClock::GAIN, p::RvcClock::RESET_S));
+    assert_eq!(settings::IMU_MOUNT, p::parse_mount("").unwrap(), "the pipeline's default --imu-mount");
+    // The clocks agree to the bit on jittery, bursty, gappy arrivals with lost frames.
+    let (mut a, mut b) = (imu::RvcClock::new(bno08x::RATE_HZ), p::RvcClock::new(bno08x::RATE_HZ));
+    let mut lcg = 7u64;
+    let (mut t, mut index) = (0.0f64, 0u8);
+    for _ in 0..5000 {
+        lcg = lcg.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        let r = (lcg >> 33) as u32;
+        t += match r % 50 {
+            0 => 0.0,
+            1 => 0.4,
+            _ => 0.01 + (r % 7) as f64 * 0.001,
+        };
+        index = index.wrapping_add(1 + r.is_multiple_of(23) as u8);
+        assert_eq!(a.stamp(index, t).to_bits(), b.stamp(index, t).to_bits());
+    }
+    // With the IMU, `vcane run` (model auto) runs the known-angle tracker.
+    let host = pipeline_config().tracker(true).unwrap();
+    let fw = tuned::tracker(&settings::with_imu());
+    assert_eq!(host.config(), fw.config());
+    assert_eq!(host.model(), fw.model());
+    // A device without IMU: samples pass at once, without pitch, never a fault.
+    let mut j = imu::ImuJoin::new(false, settings::IMU_MOUNT);
+    assert!(j.push_sample(1.0, Some(2.0)).is_none());
+    let r = j.release(1.0).unwrap();
+    assert_eq!((r.event, r.sample.pitch_rad), (None, None));
+    assert_eq!(j.release(100.0), None);
 }

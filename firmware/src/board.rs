@@ -22,10 +22,16 @@ pub trait Board {
     /// many (0 when none are waiting).
     fn read_lidar(&mut self, buf: &mut [u8]) -> usize;
 
-    /// The same for the IMU's UART; `None` when the board has no IMU fitted.
-    fn read_imu(&mut self, buf: &mut [u8]) -> Option<usize> {
+    /// Whether the device has an IMU on its second UART (a build or board setting: an IMU that
+    /// is fitted but silent is a fault, one that is not fitted is never looked for).
+    fn imu_fitted(&self) -> bool {
+        false
+    }
+
+    /// The same as [`Board::read_lidar`] for the IMU's UART (always 0 without one).
+    fn read_imu(&mut self, buf: &mut [u8]) -> usize {
         let _ = buf;
-        None
+        0
     }
 
     /// Set the motor's PWM duty, `0..=PWM_TOP` (larger values are clamped).

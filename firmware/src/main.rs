@@ -1,5 +1,5 @@
 //! vcane firmware for a Cortex-M4F (thumbv7em-none-eabihf), no heap: the hand-held virtual white
-//! cane with a TF-Luna lidar on a UART, an optional BNO08x IMU on another, and a vibration
+//! cane with a TF-Luna lidar on a UART, an optional BNO08x IMU (UART-RVC) on another, and a vibration
 //! motor on a PWM pin. The logic is in [`app`] and board-independent behind [`board::Board`];
 //! this build runs it on the emulated board ([`qemu`]) and prints what the device decided and
 //! what it cost.
@@ -10,6 +10,7 @@
 
 pub mod app;
 pub mod board;
+pub mod imu;
 pub mod qemu;
 pub mod session;
 pub mod settings;

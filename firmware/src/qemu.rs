@@ -1,6 +1,6 @@
 //! The emulated board: QEMU's MPS2-AN386 (a Cortex-M4 with FPU) playing back a recorded session.
 //!
-//! - The UARTs are the session's records ([`crate::session`]), read from a host file through
+//! - The UARTs are the session's records (its header says whether an IMU is fitted) ([`crate::session`]), read from a host file through
 //!   semihosting (its name is the last word of the command line, QEMU's `-append`; default
 //!   `session.vfs`), each delivered when its time comes.
 //! - The clock is virtual: [`Board::wait`] jumps to the next record or control tick, whichever
@@ -180,8 +180,12 @@ impl Board for QemuBoard {
         self.read_channel(CHANNEL_LIDAR, buf)
     }
 
-    fn read_imu(&mut self, buf: &mut [u8]) -> Option<usize> {
-        Some(self.read_channel(CHANNEL_IMU, buf))
+    fn imu_fitted(&self) -> bool {
+        self.session.imu_fitted()
+    }
+
+    fn read_imu(&mut self, buf: &mut [u8]) -> usize {
+        self.read_channel(CHANNEL_IMU, buf)
     }
 
     fn set_motor_duty(&mut self, duty: u16) {

@@ -3,14 +3,24 @@
 //! this file) and the firmware reads it through semihosting.
 //!
 //! ```text
-//! magic  "VCSESS01"                                  8 bytes
+//! magic  "VCSESS02"                                  8 bytes
+//! flags  u8: bit 0 set when the device has an IMU    1 byte (the other bits are 0)
 //! record t_us: u32 LE | channel: u8 | len: u8 | len bytes   (repeated to the end of the file)
 //! ```
 //! `t_us` is the arrival time of the chunk's last byte in microseconds since boot, never
-//! decreasing; `channel` is [`CHANNEL_LIDAR`] or [`CHANNEL_IMU`]; `len` is 1 to 255.
+//! decreasing; `channel` is [`CHANNEL_LIDAR`] or [`CHANNEL_IMU`]; `len` is 1 to 255. The first
+//! version, magic [`MAGIC_V1`] and no flags byte, is read as a device without IMU.
+//!
+//! Whether the IMU is fitted is the device's build, not something the firmware guesses from the
+//! bytes: a device with an IMU whose UART stays silent is an IMU fault (the range-only tracker
+//! and the fault cue), one without never looks for it.
 
 /// The file's first bytes.
-pub const MAGIC: &[u8; 8] = b"VCSESS01";
+pub const MAGIC: &[u8; 8] = b"VCSESS02";
+/// The first version's magic (no flags byte: no IMU).
+pub const MAGIC_V1: &[u8; 8] = b"VCSESS01";
+/// Flag: the device has an IMU on its second UART.
+pub const FLAG_IMU: u8 = 1;
 /// Bytes from the lidar's UART.
 pub const CHANNEL_LIDAR: u8 = 0;
 /// Bytes from the IMU's UART.
@@ -19,6 +29,14 @@ pub const CHANNEL_IMU: u8 = 1;
 pub const HEADER_LEN: usize = 6;
 /// Longest payload of a record.
 pub const MAX_PAYLOAD: usize = 255;
+
+/// The file's header: [`MAGIC`] and the flags byte.
+pub fn header(imu_fitted: bool) -> [u8; 9] {
+    let mut h = [0u8; 9];
+    h[..8].copy_from_slice(MAGIC);
+    h[8] = if imu_fitted { FLAG_IMU } else { 0 };
+    h
+}
 
 /// Seconds from microseconds, the one conversion host and firmware share (so that their
 /// samples' times agree to the bit).
@@ -64,7 +82,7 @@ impl Record {
 /// What is wrong with a session file.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum SessionError {
-    /// The file does not start with [`MAGIC`].
+    /// The file does not start with [`MAGIC`] and a known flags byte (or [`MAGIC_V1`]).
     BadMagic,
     /// The file ends inside a record.
     Truncated,
@@ -98,12 +116,19 @@ pub struct Reader<S: ByteSource> {
     eof: bool,
     last_t_us: u64,
     started: bool,
+    imu: bool,
 }
 
 impl<S: ByteSource> Reader<S> {
     /// A reader over `src` (the magic is checked by the first [`Reader::next_record`]).
     pub fn new(src: S) -> Self {
-        Reader { src, buf: [0; 512], start: 0, end: 0, eof: false, last_t_us: 0, started: false }
+        Reader { src, buf: [0; 512], start: 0, end: 0, eof: false, last_t_us: 0, started: false, imu: false }
+    }
+
+    /// Whether the session's device has an IMU (known once the header is read: after the first
+    /// [`Reader::next_record`]).
+    pub fn imu_fitted(&self) -> bool {
+        self.imu
     }
 
     /// Make at least `n` bytes available (fewer only at the end of the input).
@@ -124,11 +149,19 @@ impl<S: ByteSource> Reader<S> {
     /// The next record, `Ok(None)` at the end of the session.
     pub fn next_record(&mut self) -> Result<Option<Record>, SessionError> {
         if !self.started {
-            self.fill(MAGIC.len())?;
-            if self.buf[self.start..self.end].get(..MAGIC.len()) != Some(&MAGIC[..]) {
+            self.fill(MAGIC.len() + 1)?;
+            let head = &self.buf[self.start..self.end];
+            if head.get(..MAGIC.len()) == Some(&MAGIC_V1[..]) {
+                self.start += MAGIC.len();
+            } else if head.get(..MAGIC.len()) == Some(&MAGIC[..]) {
+                match head.get(MAGIC.len()) {
+                    Some(&f) if f & !FLAG_IMU == 0 => self.imu = f & FLAG_IMU != 0,
+                    _ => return Err(SessionError::BadMagic),
+                }
+                self.start += MAGIC.len() + 1;
+            } else {
                 return Err(SessionError::BadMagic);
             }
-            self.start += MAGIC.len();
             self.started = true;
         }
         self.fill(HEADER_LEN)?;

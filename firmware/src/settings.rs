@@ -1,9 +1,16 @@
-//! The tracker the firmware runs: the range-only model the host pipeline picks for a lidar
-//! without an IMU (`vcane run --source tfluna:PORT` with `model = "auto"`, the default
-//! `rule`, `offset_forward_m`, `tremor_deg` and `turn_jerk`, and `noise = "const:0.01,0.005"`,
-//! the TF-Luna's 1 cm + 0.5 %). The host test `tests/qemu_firmware.rs` includes this file and
-//! checks it against the pipeline's configuration, so host and firmware run the same tracker.
+//! The trackers the firmware runs, the ones the host pipeline picks with `model = "auto"`, the
+//! default `rule`, `offset_forward_m`, `tremor_deg` and `turn_jerk`, and `noise =
+//! "const:0.01,0.005"` (the TF-Luna's 1 cm + 0.5 %):
+//!
+//! - with the BNO08x (`vcane run --source tfluna:PORT --imu bno08x-rvc:PORT`): the known-angle
+//!   model ([`with_imu`]), the IMU mounted as [`IMU_MOUNT`] (the pipeline's default
+//!   `--imu-mount`);
+//! - without it, or while the IMU is in a fault: the range-only model ([`range_only`]).
+//!
+//! The host test `tests/qemu_firmware.rs` includes this file and checks it against the
+//! pipeline's configuration, so host and firmware run the same trackers.
 
+use vcane_core::pose::{BeamAxis, ImuMount};
 use vcane_core::track::tuned::{self, ModelKind, Settings};
 use vcane_core::track::{DecisionRule, ObservationNoise};
 
@@ -16,6 +23,27 @@ pub const TREMOR_DEG: f64 = 0.3;
 
 /// The TF-Luna's range noise: `sigma = SIGMA_M + RELATIVE * range`.
 pub const LIDAR_NOISE: ObservationNoise = ObservationNoise::Constant { sigma_m: 0.01, relative: 0.005 };
+
+/// How the BNO08x sits in the device: its X axis along the beam, its pitch the beam's angle
+/// (positive up), no offset, gravity in its accelerations (the pipeline's default mount).
+pub const IMU_MOUNT: ImuMount =
+    ImuMount { beam_axis: BeamAxis::X, flip: false, pitch_offset_rad: 0.0, accel_includes_gravity: true };
+
+/// The settings of the tracker with the IMU's pitch: the known-angle model.
+pub fn with_imu() -> Settings {
+    let model = ModelKind::KnownAngle;
+    let rule = DecisionRule::Confirm;
+    Settings {
+        model,
+        rule,
+        gate_probability: tuned::default_gate(model, rule),
+        process_noise: tuned::PLANE_NOISE,
+        turn_jerk: tuned::RANGE_ONLY_TURN_JERK,
+        offset_forward_m: OFFSET_FORWARD_M,
+        noise: LIDAR_NOISE,
+        pitch_sigma_rad: tuned::PITCH_SIGMA_RAD,
+    }
+}
 
 /// The settings of the range-only tracker (no IMU, so no pitch).
 pub fn range_only() -> Settings {
