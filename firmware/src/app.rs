@@ -114,6 +114,25 @@ struct Device {
 }
 
 impl Device {
+    /// The device at boot (not inlined, as [`Device::switch`]).
+    #[inline(never)]
+    fn new(imu_fitted: bool) -> Device {
+        Device {
+            tracker: tracker(imu_fitted),
+            base: 0,
+            cue: CueEngine::new(Patterns::defaults(), RangeCue::default()),
+            s: Summary::default(),
+        }
+    }
+
+    /// A new track with the tracker for a trusted IMU (`pitch`) or without. Not inlined: the new
+    /// tracker (about 9 KB) is built in this call's frame only, not in every sample's.
+    #[inline(never)]
+    fn switch(&mut self, pitch: bool) {
+        self.tracker = tracker(pitch);
+        self.base = self.s.samples;
+    }
+
     /// One sample released by the join, `c0` the cycle count when its release began.
     fn sample<B: Board>(&mut self, board: &mut B, j: Joined, c0: u64, imu_ok: bool) {
         let t_s = j.sample.t_s;
@@ -122,8 +141,7 @@ impl Device {
         match j.event {
             Some(ImuEvent::Fault { trouble, .. }) => {
                 self.s.imu_faults += 1;
-                self.tracker = tracker(false);
-                self.base = self.s.samples;
+                self.switch(false);
                 self.cue.trigger(t_s, Event::Fault);
                 let r0 = board.cycles();
                 board.report(format_args!("imu_fault t_s={t_s:.6} trouble={}", trouble.name()));
@@ -131,8 +149,7 @@ impl Device {
             }
             Some(ImuEvent::Recovered { .. }) => {
                 self.s.imu_recoveries += 1;
-                self.tracker = tracker(true);
-                self.base = self.s.samples;
+                self.switch(true);
                 let r0 = board.cycles();
                 board.report(format_args!("imu_recovered t_s={t_s:.6}"));
                 reported = board.cycles() - r0;
@@ -183,12 +200,7 @@ impl Device {
 pub fn run<B: Board>(board: &mut B) -> Summary {
     let fitted = board.imu_fitted();
     let mut join = ImuJoin::new(fitted, settings::IMU_MOUNT);
-    let mut dev = Device {
-        tracker: tracker(fitted),
-        base: 0,
-        cue: CueEngine::new(Patterns::defaults(), RangeCue::default()),
-        s: Summary::default(),
-    };
+    let mut dev = Device::new(fitted);
     let mut parser = BenewakeParser::new(LidarModel::TfLuna);
     let mut buf = [0u8; 64];
     let mut last_good_us = board.now_us();

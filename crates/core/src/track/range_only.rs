@@ -71,6 +71,188 @@ fn tremor_stationary(sigma_rad: f64) -> Matrix2<f64> {
     Matrix2::new(sigma_rad * sigma_rad, 0.0, 0.0, (w0 * sigma_rad) * (w0 * sigma_rad))
 }
 
+/// The transition over one step, `I` but for `[1,2] = dt`, `[1,3] = dt^2/2`, `[2,3] = dt` and
+/// the tremor's 2x2 block `[4..6, 4..6]`, with products that skip its structural zeros.
+///
+/// The products give the dense ones' results to the bit: they sum the same nonzero terms in the
+/// same order (nalgebra's `gemm`, `gemv` and `dot` add the terms of each entry one by one, in
+/// the order of the inner index), and a term that is `0 * finite` (a signed zero) changes such a
+/// sum only in the sign of a zero result. So each product checks that its inputs are finite (and
+/// far from overflowing, [`moderate`]) and its results nonzero and finite, and otherwise falls
+/// back to the dense product (a new track's
+/// covariance has exact zeros until its first correction). On a Cortex-M4F, where every `f64`
+/// operation is a software routine, the dense 6x6 products were most of the range-only model's
+/// cost.
+///
+/// Where `f64` is done in hardware the dense products are faster than the checks: [`SOFT_F64`]
+/// picks the sparse ones only where it is done in software.
+#[derive(Clone, Copy, Debug)]
+struct Transition {
+    dt: f64,
+    half_dt2: f64,
+    ft: Matrix2<f64>,
+}
+
+/// Whether to use the sparse products: in a build with `--cfg vcane_soft_f64`, for a processor
+/// that does `f64` in software (the firmware's Cortex-M4F build sets it: its FPU is
+/// single-precision). Where the FPU does `f64` (a PC, a Cortex-M7) the dense products, with no
+/// checks, are faster: the code for them is the dense expressions as they were.
+const SOFT_F64: bool = cfg!(vcane_soft_f64);
+
+/// Whether `x` is finite (a bit test: cheaper than a comparison in software floating point).
+fn finite(x: f64) -> bool {
+    x.to_bits() & 0x7ff0_0000_0000_0000 != 0x7ff0_0000_0000_0000
+}
+
+/// Whether `x` is finite and not zero.
+fn finite_nonzero(x: f64) -> bool {
+    finite(x) & (x.to_bits() << 1 != 0)
+}
+
+/// Whether `|x| < 2^300` (so finite): no product of three such factors, nor a sum of a few of
+/// them, overflows (a skipped `0 * v` with `v` an overflowed intermediate would be NaN in the
+/// dense product).
+fn moderate(x: f64) -> bool {
+    (x.to_bits() >> 52) & 0x7ff < 1023 + 300
+}
+
+/// Whether every value is [`moderate`] (without branches, so that it vectorises where it can).
+fn all_finite(v: &[f64]) -> bool {
+    v.iter().fold(true, |ok, &x| ok & moderate(x))
+}
+
+/// Whether every value is finite and not zero.
+fn all_finite_nonzero(v: &[f64]) -> bool {
+    v.iter().fold(true, |ok, &x| ok & finite_nonzero(x))
+}
+
+impl Transition {
+    fn coefficients_finite(&self) -> bool {
+        moderate(self.dt) & moderate(self.half_dt2) & all_finite(self.ft.as_slice())
+    }
+
+    /// `F x`, `f` the dense `F`.
+    fn apply(&self, x: &Vs, f: &Ms) -> Vs {
+        self.apply_sparse(x).unwrap_or_else(|| f * x)
+    }
+
+    /// `F x` without the zeros, when that is exactly the dense product.
+    fn apply_sparse(&self, x: &Vs) -> Option<Vs> {
+        let (dt, h, ft) = (self.dt, self.half_dt2, &self.ft);
+        if !(self.coefficients_finite() & all_finite(x.as_slice())) {
+            return None;
+        }
+        let y = Vs::new(
+            x[0],
+            x[1] + dt * x[2] + h * x[3],
+            x[2] + dt * x[3],
+            x[3],
+            ft[(0, 0)] * x[4] + ft[(0, 1)] * x[5],
+            ft[(1, 0)] * x[4] + ft[(1, 1)] * x[5],
+        );
+        all_finite_nonzero(y.as_slice()).then_some(y)
+    }
+
+    /// `F P F^T`, `f` the dense `F`.
+    fn propagate(&self, p: &Ms, f: &Ms) -> Ms {
+        self.propagate_sparse(p).unwrap_or_else(|| f * p * f.transpose())
+    }
+
+    /// `F P F^T` without the zeros, when that is exactly the dense product.
+    fn propagate_sparse(&self, p: &Ms) -> Option<Ms> {
+        let (dt, h, ft) = (self.dt, self.half_dt2, &self.ft);
+        if !(self.coefficients_finite() & all_finite(p.as_slice())) {
+            return None;
+        }
+        // A = F P, row by row.
+        let mut a = Ms::zeros();
+        for j in 0..6 {
+            a[(0, j)] = p[(0, j)];
+            a[(1, j)] = p[(1, j)] + dt * p[(2, j)] + h * p[(3, j)];
+            a[(2, j)] = p[(2, j)] + dt * p[(3, j)];
+            a[(3, j)] = p[(3, j)];
+            a[(4, j)] = ft[(0, 0)] * p[(4, j)] + ft[(0, 1)] * p[(5, j)];
+            a[(5, j)] = ft[(1, 0)] * p[(4, j)] + ft[(1, 1)] * p[(5, j)];
+        }
+        // A F^T, column by column.
+        let mut r = Ms::zeros();
+        for i in 0..6 {
+            r[(i, 0)] = a[(i, 0)];
+            r[(i, 1)] = a[(i, 1)] + a[(i, 2)] * dt + a[(i, 3)] * h;
+            r[(i, 2)] = a[(i, 2)] + a[(i, 3)] * dt;
+            r[(i, 3)] = a[(i, 3)];
+            r[(i, 4)] = a[(i, 4)] * ft[(0, 0)] + a[(i, 5)] * ft[(0, 1)];
+            r[(i, 5)] = a[(i, 4)] * ft[(1, 0)] + a[(i, 5)] * ft[(1, 1)];
+        }
+        all_finite_nonzero(r.as_slice()).then_some(r)
+    }
+}
+
+/// Products with the observation gradient `g = [g0, g1, 0, 0, g4, 0]` (what
+/// [`RangeOnly::observe`] returns) that skip its zeros, exact as the [`Transition`]'s are: each
+/// `*_sparse` one gives `None` unless its inputs are finite, `g`'s zeros are `+0` and its results
+/// nonzero and finite.
+fn grad_finite(g: &Vs) -> bool {
+    (g[2].to_bits() | g[3].to_bits() | g[5].to_bits() == 0) & all_finite(g.as_slice())
+}
+
+/// `P g`.
+fn mul_grad(p: &Ms, g: &Vs) -> Vs {
+    mul_grad_sparse(p, g).unwrap_or_else(|| p * g)
+}
+
+fn mul_grad_sparse(p: &Ms, g: &Vs) -> Option<Vs> {
+    if !(grad_finite(g) & all_finite(p.as_slice())) {
+        return None;
+    }
+    let mut y = Vs::zeros();
+    for i in 0..6 {
+        y[i] = p[(i, 0)] * g[0] + p[(i, 1)] * g[1] + p[(i, 4)] * g[4];
+    }
+    all_finite_nonzero(y.as_slice()).then_some(y)
+}
+
+/// `g . v`.
+fn dot_grad(g: &Vs, v: &Vs) -> f64 {
+    dot_grad_sparse(g, v).unwrap_or_else(|| g.dot(v))
+}
+
+fn dot_grad_sparse(g: &Vs, v: &Vs) -> Option<f64> {
+    if !(grad_finite(g) & all_finite(v.as_slice())) {
+        return None;
+    }
+    let d = g[0] * v[0] + g[1] * v[1] + g[4] * v[4];
+    finite_nonzero(d).then_some(d)
+}
+
+/// `g^T P g`.
+fn quad_grad(p: &Ms, g: &Vs) -> f64 {
+    quad_grad_sparse(p, g).unwrap_or_else(|| (g.transpose() * p * g)[0])
+}
+
+fn quad_grad_sparse(p: &Ms, g: &Vs) -> Option<f64> {
+    if !(grad_finite(g) & all_finite(p.as_slice())) {
+        return None;
+    }
+    // `g^T P` entry by entry, then times `g`, as the dense products sum them.
+    let row = |j: usize| g[0] * p[(0, j)] + g[1] * p[(1, j)] + g[4] * p[(4, j)];
+    let s = row(0) * g[0] + row(1) * g[1] + row(4) * g[4];
+    finite_nonzero(s).then_some(s)
+}
+
+/// `(P + P^T) / 2`, each pair of entries computed once (the sum is the same either way round).
+fn symmetrised_pairs(p: &Ms) -> Ms {
+    let mut r = Ms::zeros();
+    for j in 0..6 {
+        for i in 0..=j {
+            let v = 0.5 * (p[(i, j)] + p[(j, i)]);
+            r[(i, j)] = v;
+            r[(j, i)] = v;
+        }
+    }
+    r
+}
+
 /// Number of hypotheses in the bank.
 pub const BANK: usize = 7;
 
@@ -490,6 +672,7 @@ impl PlaneModel for RangeOnly {
         f[(2, 3)] = dt;
         let (ft, qt) = tremor_step(dt, self.tremor_rad);
         f.fixed_view_mut::<2, 2>(4, 4).copy_from(&ft);
+        let sparse = Transition { dt, half_dt2: f[(1, 3)], ft };
         // The acceleration is a random walk: slowing from a speed `w` to a standstill over a time
         // `T = TURN_RAD / w` takes a deceleration of `w / T`, which a random walk of intensity
         // `w / T^1.5` (per square-root second) reaches within about `T`.
@@ -502,8 +685,11 @@ impl PlaneModel for RangeOnly {
             if hyp.w <= 0.0 {
                 continue;
             }
-            let xp = f * hyp.x;
-            let mut pp = f * hyp.p * f.transpose();
+            let (xp, mut pp) = if SOFT_F64 {
+                (sparse.apply(&hyp.x, &f), sparse.propagate(&hyp.p, &f))
+            } else {
+                (f * hyp.x, f * hyp.p * f.transpose())
+            };
             let q = self.rate_noise * xp[2];
             pp[(2, 2)] += q * q * dt;
             pp[(3, 3)] += jerk2;
@@ -511,7 +697,7 @@ impl PlaneModel for RangeOnly {
             block += qt;
             match self.observe(&xp) {
                 Some((h, g)) => {
-                    let s = (g.transpose() * pp * g)[0];
+                    let s = if SOFT_F64 { quad_grad(&pp, &g) } else { (g.transpose() * pp * g)[0] };
                     self.bank[k].prior = Some(Prior { x: xp, p: pp, grad: g, h, s });
                     mean += hyp.w * h;
                     second += hyp.w * (s + h * h);
@@ -551,9 +737,15 @@ impl PlaneModel for RangeOnly {
             let mut gain = Vs::zeros();
             let mut ph = pp * g;
             for _ in 0..3 {
-                ph = pp * g;
-                gain = ph / (g.dot(&ph) + r_m2);
-                let next = xp + gain * (z_m - hx - g.dot(&(xp - x)));
+                let next = if SOFT_F64 {
+                    ph = mul_grad(&pp, &g);
+                    gain = ph / (dot_grad(&g, &ph) + r_m2);
+                    xp + gain * (z_m - hx - dot_grad(&g, &(xp - x)))
+                } else {
+                    ph = pp * g;
+                    gain = ph / (g.dot(&ph) + r_m2);
+                    xp + gain * (z_m - hx - g.dot(&(xp - x)))
+                };
                 let step = libm::fabs(next[1] - x[1]) + libm::fabs(next[0] - x[0]) / next[0];
                 match self.observe(&next) {
                     Some((h2, g2)) => {
@@ -571,7 +763,7 @@ impl PlaneModel for RangeOnly {
             let p = pp - gain * ph.transpose();
             let hyp = &mut self.bank[k];
             hyp.x = x;
-            hyp.p = 0.5 * (p + p.transpose());
+            hyp.p = if SOFT_F64 { symmetrised_pairs(&p) } else { 0.5 * (p + p.transpose()) };
         }
         let best = expo.iter().fold(f64::NEG_INFINITY, |a, &b| a.max(b));
         let mut total = 0.0;
@@ -651,6 +843,75 @@ impl PlaneModel for RangeOnly {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The sparse products give the dense ones' bits whenever they answer, on random
+    /// covariances and states with exact zeros (of both signs), tiny, huge and non-finite
+    /// entries mixed in; and they do answer on ordinary ones.
+    #[test]
+    fn the_sparse_products_are_the_dense_ones_to_the_bit() {
+        let mut seed = 0x9E37_79B9_7F4A_7C15u64;
+        let mut next = || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            seed
+        };
+        let mut value = |special: bool| -> f64 {
+            let r = next();
+            let u = (r >> 11) as f64 / (1u64 << 53) as f64 - 0.5;
+            match (special, r % 16) {
+                (true, 0) => 0.0,
+                (true, 1) => -0.0,
+                (true, 2) => 1e-300 * u,
+                (true, 3) => 1e300 * u,
+                (true, 6) => 1e80 * u,
+                (true, 7) => 1e-80 * u,
+                (true, 4) if r % 64 == 4 => f64::INFINITY,
+                (true, 5) if r % 64 == 5 => f64::NAN,
+                _ => u * libm::exp(10.0 * u),
+            }
+        };
+        let (mut answered, mut ordinary) = (0, 0);
+        for round in 0..20_000 {
+            let special = round % 2 == 1;
+            let ft = Matrix2::from_fn(|_, _| value(special && round % 8 == 1));
+            let dt = value(false).abs() + 1e-3;
+            let mut dense = Ms::identity();
+            dense[(1, 2)] = dt;
+            dense[(1, 3)] = 0.5 * dt * dt;
+            dense[(2, 3)] = dt;
+            dense.fixed_view_mut::<2, 2>(4, 4).copy_from(&ft);
+            let f = Transition { dt, half_dt2: dense[(1, 3)], ft };
+            let p = Ms::from_fn(|_, _| value(special));
+            let x = Vs::from_fn(|_, _| value(special));
+            let mut g = Vs::from_fn(|_, _| value(special));
+            g[2] = 0.0;
+            g[3] = 0.0;
+            g[5] = 0.0;
+            let bits = |m: &[f64]| m.iter().map(|v| v.to_bits()).collect::<Vec<_>>();
+            let checks = [
+                f.apply_sparse(&x).map(|y| (bits(y.as_slice()), bits((dense * x).as_slice()))),
+                f.propagate_sparse(&p)
+                    .map(|r| (bits(r.as_slice()), bits((dense * p * dense.transpose()).as_slice()))),
+                mul_grad_sparse(&p, &g).map(|y| (bits(y.as_slice()), bits((p * g).as_slice()))),
+                dot_grad_sparse(&g, &x).map(|d| (bits(&[d]), bits(&[g.dot(&x)]))),
+                quad_grad_sparse(&p, &g).map(|s| (bits(&[s]), bits(&[(g.transpose() * p * g)[0]]))),
+            ];
+            for (k, c) in checks.iter().enumerate() {
+                if let Some((sparse, dense)) = c {
+                    assert_eq!(sparse, dense, "round {round}, product {k}");
+                    answered += 1;
+                    ordinary += !special as u32;
+                }
+            }
+            let sym = symmetrised_pairs(&p);
+            let half_sum = 0.5 * (p + p.transpose());
+            assert_eq!(bits(sym.as_slice()), bits(half_sum.as_slice()), "round {round}");
+        }
+        // Ordinary inputs take the sparse path (five products in 10,000 rounds).
+        assert!(ordinary > 49_000, "{ordinary} of the ordinary products answered");
+        assert!(answered > ordinary, "{answered}");
+    }
 
     #[test]
     fn two_ranges_and_the_step_give_the_plane() {
