@@ -86,6 +86,10 @@ fn soak_an_hour_of_tfluna_and_imu_with_garbage_stalls_bursts_and_a_replugged_boa
     let (mut last_lidar, mut last_imu) = (start, start);
     let mut onsets: Vec<Onset> = Vec::new();
     let mut rss = Vec::new();
+    // Gaps of more than 80 ms between the feeder's writes that the test did not mean (the
+    // feeder itself held up on a loaded machine): a fault there is the pipeline right.
+    let (mut lidar_gaps, mut imu_gaps) = (0u64, 0u64);
+    let gap = Duration::from_millis(80);
     for k in 0..ticks {
         let o = k % (CYCLE_S * 100);
         let t = k as f64 * 0.01;
@@ -112,7 +116,11 @@ fn soak_an_hour_of_tfluna_and_imu_with_garbage_stalls_bursts_and_a_replugged_boa
             lidar.write_all(&pending).unwrap();
             lidar.flush().unwrap();
             pending.clear();
-            last_lidar = Instant::now();
+            let now = Instant::now();
+            if now - last_lidar > gap && k > 0 && o != LIDAR_STALL.1 {
+                lidar_gaps += 1;
+            }
+            last_lidar = now;
         }
         // The IMU.
         if o == IMU_STALL.0 {
@@ -128,7 +136,11 @@ fn soak_an_hour_of_tfluna_and_imu_with_garbage_stalls_bursts_and_a_replugged_boa
             }
             imu.write_all(&f).unwrap();
             imu.flush().unwrap();
-            last_imu = Instant::now();
+            let now = Instant::now();
+            if now - last_imu > gap && k > 0 && o != IMU_STALL.1 {
+                imu_gaps += 1;
+            }
+            last_imu = now;
         }
         index = index.wrapping_add(1);
         // Board A's cable.
@@ -167,16 +179,26 @@ fn soak_an_hour_of_tfluna_and_imu_with_garbage_stalls_bursts_and_a_replugged_boa
     let err: String = stderr.lock().unwrap().iter().map(|(_, l)| format!("{l}\n")).collect();
     let replugs = replugged.len() as u64;
     drop((lidar_slave, imu_slave, a_slave, b_slave, replugged));
-    assert!(status.success(), "exit {status:?}\n{err}");
+    let mut fails: Vec<String> = Vec::new();
+    let mut check = |ok: bool, what: String| {
+        if !ok {
+            fails.push(what);
+        }
+    };
+    check(status.success(), format!("exit {status:?}"));
 
     // Every good frame processed: as many samples recorded as frames sent, none dropped.
     let text = std::fs::read_to_string(&rec).unwrap();
     let recs: Vec<serde_json::Value> = text.lines().map(|l| serde_json::from_str(l).unwrap()).collect();
     let samples = recs.iter().filter(|r| r["rec"] == "sample").count() as u64;
-    assert_eq!(samples, sent, "frames sent and samples processed\n{stdout}{err}");
-    assert!(err.contains(&format!("{sent} samples processed, 0 dropped")), "{stdout}{err}");
-    assert_eq!(recs.last().unwrap()["rec"], "end", "the session's end record");
-    assert!(feats.exists(), "the features file");
+    let dropped: u64 = err
+        .lines()
+        .find_map(|l| l.split(" samples processed, ").nth(1)?.split(' ').next()?.parse().ok())
+        .unwrap_or(u64::MAX);
+    check(samples == sent, format!("{sent} frames sent, {samples} samples processed"));
+    check(dropped == 0, format!("{dropped} samples dropped"));
+    check(recs.last().is_some_and(|r| r["rec"] == "end"), "the session's end record".into());
+    check(feats.exists(), "the features file".into());
 
     // Every fault the test caused is on the other board as the fault pattern within 200 ms.
     let lines_b = board_b.lines.lock().unwrap().clone();
@@ -186,11 +208,9 @@ fn soak_an_hour_of_tfluna_and_imu_with_garbage_stalls_bursts_and_a_replugged_boa
     for on in &onsets {
         let cue = fault_cues.iter().find(|&&at| at >= on.at).copied();
         let late = cue.map(|at| at - on.at).unwrap_or(Duration::MAX);
-        assert!(
+        check(
             late <= Duration::from_millis(200),
-            "{} at {:?}: cued {late:?} after\n{err}",
-            on.what,
-            on.at - start
+            format!("{} at {:?}: cued {late:?} after", on.what, on.at - start),
         );
         worst = worst.max(late);
     }
@@ -205,37 +225,40 @@ fn soak_an_hour_of_tfluna_and_imu_with_garbage_stalls_bursts_and_a_replugged_boa
     let stalls = onsets.iter().filter(|o| o.what == "lidar stall").count() as u64;
     let imu_onsets = onsets.iter().filter(|o| o.what.starts_with("IMU")).count() as u64;
     let unplugs = onsets.iter().filter(|o| o.what == "board unplugged").count() as u64;
-    assert_eq!(lidar_f, stalls + 1, "lidar faults\n{err}");
-    assert_eq!(imu_f, imu_onsets, "IMU faults\n{err}");
-    assert_eq!(sink_f, unplugs, "board faults\n{err}");
-    assert_eq!(faults(&|s| s.is_null(), "recovered"), stalls, "lidar recoveries");
-    assert_eq!(faults(&|s| s == "imu", "recovered"), imu_onsets, "IMU recoveries");
-    assert_eq!(
-        faults(&|s| s.as_str().is_some_and(|s| s.starts_with("sink:")), "recovered"),
-        replugs,
-        "board recoveries"
+    check(
+        (stalls + 1..=stalls + 1 + lidar_gaps).contains(&lidar_f),
+        format!("{lidar_f} lidar faults for {stalls} stalls, the end and {lidar_gaps} gaps of the feeder"),
     );
+    check(
+        (imu_onsets..=imu_onsets + imu_gaps).contains(&imu_f),
+        format!("{imu_f} IMU faults for {imu_onsets} caused and {imu_gaps} gaps of the feeder"),
+    );
+    check(sink_f == unplugs, format!("{sink_f} board faults for {unplugs} unplugs"));
+    let lidar_r = faults(&|s| s.is_null(), "recovered");
+    let imu_r = faults(&|s| s == "imu", "recovered");
+    let sink_r = faults(&|s| s.as_str().is_some_and(|s| s.starts_with("sink:")), "recovered");
+    check(lidar_r + 1 == lidar_f, format!("{lidar_r} lidar recoveries for {lidar_f} faults"));
+    check(imu_r == imu_f, format!("{imu_r} IMU recoveries for {imu_f} faults"));
+    check(sink_r == replugs, format!("{sink_r} board recoveries for {replugs} replugs"));
 
     // Memory flat: from a quarter of the run to its end.
     let quarter = rss.iter().find(|(k, _)| *k == ticks / 4).map_or(0, |r| r.1);
     let last = rss.last().map_or(0, |r| r.1);
     let growth = last as i64 - quarter as i64;
-    assert!(quarter > 0 && growth < 1 << 20, "resident memory {rss:?}");
+    check(quarter > 0 && growth < 1 << 20, format!("resident memory {rss:?}"));
 
     // SIGINT: all done within 500 ms, and the recording replays exactly.
-    assert!(shutdown < Duration::from_millis(500), "shutdown took {shutdown:?}");
+    check(shutdown < Duration::from_millis(500), format!("shutdown took {shutdown:?}"));
     let o =
         Command::new(env!("CARGO_BIN_EXE_vcane")).args(["replay", rec.to_str().unwrap()]).output().unwrap();
     let out = String::from_utf8_lossy(&o.stdout);
-    assert!(
-        o.status.success() && out.contains("reproduced exactly"),
-        "{out}{}",
-        String::from_utf8_lossy(&o.stderr)
-    );
+    let replayed = o.status.success() && out.contains("reproduced exactly");
+    check(replayed, format!("replay: {out}{}", String::from_utf8_lossy(&o.stderr)));
     println!(
-        "soak: {fed_s:.0} s fed, {sent} frames sent, {samples} processed, 0 dropped; {} faults caused \
+        "soak: {fed_s:.0} s fed, {sent} frames sent, {samples} processed, {dropped} dropped; {} faults caused \
          ({stalls} lidar stalls, {imu_onsets} IMU, {unplugs} unplugs), worst fault cue {:.0} ms after its onset; \
-         resident memory {:.1} MB at a quarter, {:+.1} kB at the end; SIGINT to exit {:.0} ms; replayed exactly\n\
+         faults recorded: lidar {lidar_f}, IMU {imu_f}, boards {sink_f} (feeder's own gaps over 80 ms: lidar {lidar_gaps}, IMU {imu_gaps}); \
+         resident memory {:.1} MB at a quarter, {:+.1} kB at the end; SIGINT to exit {:.0} ms; replayed exactly: {replayed}\n\
          resident memory (tick, bytes): {rss:?}",
         onsets.len(),
         worst.as_secs_f64() * 1e3,
@@ -243,4 +266,5 @@ fn soak_an_hour_of_tfluna_and_imu_with_garbage_stalls_bursts_and_a_replugged_boa
         growth as f64 / 1e3,
         shutdown.as_secs_f64() * 1e3
     );
+    assert!(fails.is_empty(), "{}\n\nvcane's stderr:\n{err}", fails.join("\n"));
 }

@@ -142,6 +142,47 @@ pub struct RunReport {
     pub interrupted: Option<usize>,
 }
 
+/// Records the recorder may hold while the disk is slow (about 20 s of a 100 Hz run's samples).
+const RECORDER_QUEUE: usize = 4096;
+
+/// The session's writer on its own thread: a disk that stalls for a moment (a write held up by
+/// other programs' writeback) does not hold up the processing. Beyond [`RECORDER_QUEUE`]
+/// records the processing waits: a record is never dropped.
+struct Recorder {
+    tx: Option<mpsc::SyncSender<Record>>,
+    thread: Option<std::thread::JoinHandle<Result<(), vcane_io::session::SessionError>>>,
+}
+
+impl Recorder {
+    fn start(mut w: SessionWriter) -> Recorder {
+        let (tx, rx) = mpsc::sync_channel::<Record>(RECORDER_QUEUE);
+        let thread = std::thread::spawn(move || {
+            for r in rx {
+                w.write(&r)?;
+            }
+            Ok(())
+        });
+        Recorder { tx: Some(tx), thread: Some(thread) }
+    }
+
+    /// Queue a record (a writer that failed is told by [`Recorder::finish`]).
+    fn write(&self, r: Record) {
+        if let Some(tx) = &self.tx {
+            let _ = tx.send(r);
+        }
+    }
+
+    /// Write what is queued; the first write error, if any.
+    fn finish(mut self) -> Result<(), String> {
+        drop(self.tx.take());
+        match self.thread.take().map(|t| t.join()) {
+            Some(Ok(Err(e))) => Err(e.to_string()),
+            Some(Err(_)) => Err("the session recorder's thread panicked".into()),
+            _ => Ok(()),
+        }
+    }
+}
+
 /// What goes through the queue: samples, and the pointing angle's faults in their place
 /// between the samples.
 #[derive(Debug)]
@@ -457,7 +498,7 @@ pub fn run(
             return report;
         }
     };
-    let mut rec = match &opts.record {
+    let rec = match &opts.record {
         Some(p) => {
             let header = Header {
                 vcane_session: vcane_io::session::VERSION,
@@ -466,7 +507,7 @@ pub fn run(
                 noise_model: opts.noise_model.clone(),
             };
             match SessionWriter::create(p, &header) {
-                Ok(w) => Some(w),
+                Ok(w) => Some(Recorder::start(w)),
                 Err(e) => {
                     report.error = Some(e.to_string());
                     return report;
@@ -524,11 +565,9 @@ pub fn run(
             let _ = tx.send(m.clone());
         }
     };
-    let mut record = |r: Record, report: &mut RunReport| {
-        if let Some(w) = rec.as_mut()
-            && let Err(e) = w.write(&r)
-        {
-            report.error.get_or_insert(e.to_string());
+    let record = |r: Record, _: &mut RunReport| {
+        if let Some(w) = rec.as_ref() {
+            w.write(r);
         }
     };
     // The processing stage.
@@ -725,6 +764,9 @@ pub fn run(
         send(last_t, Msg::Hazard(*h));
     }
     record(Record::End { t_s: last_t, samples: report.samples }, &mut report);
+    if let Some(Err(e)) = rec.map(Recorder::finish) {
+        report.error.get_or_insert(e);
+    }
     send(last_t, Msg::End);
     drop(sink_tx);
     report.source = source_thread.join().unwrap_or_else(|_| "source thread panicked".into());
