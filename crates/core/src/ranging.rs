@@ -53,7 +53,7 @@ impl Ranger {
         exposure: Exposure,
     ) -> Self {
         let mut detector = SpotDetector::new(cfg);
-        let col = |r: f64| line.cx + model.spot_px(r) / libm::sqrt(1.0 + line.slope * line.slope);
+        let col = |r: f64| line.along_at(model.spot_px(r));
         detector.set_search_columns(col(window.max_m) - 6.0, col(window.min_m) + 6.0);
         Ranger { detector, line, model, limits: ExposureLimits::default(), exposure }
     }

@@ -28,27 +28,172 @@ use crate::image::GrayView;
 /// Widest image the detector handles.
 pub const MAX_WIDTH: usize = 4096;
 
-/// The epipolar line in pixel coordinates: `y = y_at_cx + slope (x - cx)`.
+/// The epipolar line in pixel coordinates, at any angle.
+///
+/// Held in a form that works for every direction: a point on the line (`origin`, where spot
+/// positions are measured from) and the direction in which spot positions grow, `angle_rad`
+/// from the +x axis (columns) towards +y (rows, down). A line within 45 deg of the rows is
+/// *shallow*: the detector walks it column by column and the band spans rows; a *steep* line
+/// (the laser above or below the camera) is walked row by row and its band spans columns.
+/// The old slope form `y = y_at_cx + slope (x - cx)` is [`EpipolarLine::from_slope`].
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct EpipolarLine {
-    /// Column of the principal point.
-    pub cx: f64,
-    /// Row of the line at `cx`.
-    pub y_at_cx: f64,
-    /// Rows per column.
-    pub slope: f64,
+    origin: (f64, f64),
+    angle_rad: f64,
+    /// Whether the line is walked along rows (`|sin| > |cos|`).
+    steep: bool,
+    /// Across-axis pixels per along-axis pixel (the slope for a shallow line, dx/dy for a steep
+    /// one), kept exactly as given so that the slope form round-trips.
+    k: f64,
+    /// +1 when spot positions grow with the along-axis coordinate, -1 otherwise.
+    sense: f64,
 }
 
 impl EpipolarLine {
     /// A horizontal line through row `y` for an image `width` wide (principal point centred).
     pub fn horizontal(width: usize, y: f64) -> Self {
-        EpipolarLine { cx: (width as f64 - 1.0) / 2.0, y_at_cx: y, slope: 0.0 }
+        EpipolarLine::from_slope((width as f64 - 1.0) / 2.0, y, 0.0)
     }
 
-    /// Row of the line at column `x`.
+    /// The slope form: `y = y_at_cx + slope (x - cx)`, spot positions growing with `x` and
+    /// measured from `(cx, y_at_cx)`.
+    pub fn from_slope(cx: f64, y_at_cx: f64, slope: f64) -> Self {
+        if !(slope.abs() <= 1.0) {
+            // Steeper than 45 deg (or not finite): the general form.
+            return EpipolarLine::new((cx, y_at_cx), libm::atan(slope));
+        }
+        EpipolarLine {
+            origin: (cx, y_at_cx),
+            angle_rad: libm::atan(slope),
+            steep: false,
+            k: slope,
+            sense: 1.0,
+        }
+    }
+
+    /// The line through `origin` whose spot positions grow in the direction `angle_rad` (from +x
+    /// towards +y).
+    pub fn new(origin: (f64, f64), angle_rad: f64) -> Self {
+        let (s, c) = (libm::sin(angle_rad), libm::cos(angle_rad));
+        let steep = s.abs() > c.abs();
+        let (k, sense) = if steep { (c / s, s.signum()) } else { (s / c, c.signum()) };
+        EpipolarLine { origin, angle_rad, steep, k, sense }
+    }
+
+    /// The line through `a` and `b`, spot positions growing from `a` to `b`, with its origin the
+    /// line's foot at `centre`'s column (shallow line) or row (steep line).
+    pub fn through(a: (f64, f64), b: (f64, f64), centre: (f64, f64)) -> Self {
+        let (dx, dy) = (b.0 - a.0, b.1 - a.1);
+        if dx.abs() >= dy.abs() {
+            let slope = dy / dx;
+            let line = EpipolarLine::from_slope(centre.0, a.1 + slope * (centre.0 - a.0), slope);
+            if dx < 0.0 { line.reversed() } else { line }
+        } else {
+            let k = dx / dy;
+            EpipolarLine::new((a.0 + k * (centre.1 - a.1), centre.1), libm::atan2(dy, dx))
+        }
+    }
+
+    /// The same line with spot positions growing the other way.
+    pub fn reversed(&self) -> Self {
+        let a = self.angle_rad + core::f64::consts::PI;
+        let angle_rad = if a > core::f64::consts::PI { a - 2.0 * core::f64::consts::PI } else { a };
+        EpipolarLine { angle_rad, sense: -self.sense, ..*self }
+    }
+
+    /// The same line with its origin moved `shift_px` along it.
+    pub fn shifted(&self, shift_px: f64) -> Self {
+        let (x, y) = self.point_at(shift_px);
+        EpipolarLine { origin: (x, y), ..*self }
+    }
+
+    /// Where spot positions are measured from, `(column, row)`.
+    pub fn origin(&self) -> (f64, f64) {
+        self.origin
+    }
+
+    /// Direction in which spot positions grow, radians from +x towards +y (down).
+    pub fn angle_rad(&self) -> f64 {
+        self.angle_rad
+    }
+
+    /// Whether the line is walked row by row (more vertical than horizontal).
+    pub fn is_steep(&self) -> bool {
+        self.steep
+    }
+
+    /// Rows per column (infinite for a vertical line).
+    pub fn slope(&self) -> f64 {
+        if self.steep { 1.0 / self.k } else { self.k }
+    }
+
+    /// Row of the line at column `x` (meaningful for a shallow line).
     #[inline]
     pub fn y_at(&self, x: f64) -> f64 {
-        self.y_at_cx + self.slope * (x - self.cx)
+        self.origin.1 + self.slope() * (x - self.origin.0)
+    }
+
+    /// Along-axis coordinate of the origin: its column (shallow) or row (steep).
+    #[inline]
+    pub fn along_origin(&self) -> f64 {
+        if self.steep { self.origin.1 } else { self.origin.0 }
+    }
+
+    /// Across-axis coordinate of the line at along-axis coordinate `u`: the row at column `u`
+    /// (shallow) or the column at row `u` (steep).
+    #[inline]
+    pub fn across_at(&self, u: f64) -> f64 {
+        if self.steep {
+            self.origin.0 + self.k * (u - self.origin.1)
+        } else {
+            self.origin.1 + self.k * (u - self.origin.0)
+        }
+    }
+
+    /// Spot position (pixels along the line from the origin) of the point of the line at
+    /// along-axis coordinate `u`.
+    #[inline]
+    pub fn spot_px_at(&self, u: f64) -> f64 {
+        (u - self.along_origin()) * libm::sqrt(1.0 + self.k * self.k) * self.sense
+    }
+
+    /// Along-axis coordinate of spot position `spot_px` (inverse of [`EpipolarLine::spot_px_at`]).
+    #[inline]
+    pub fn along_at(&self, spot_px: f64) -> f64 {
+        self.along_origin() + spot_px / (libm::sqrt(1.0 + self.k * self.k) * self.sense)
+    }
+
+    /// The point `(column, row)` at spot position `spot_px`.
+    pub fn point_at(&self, spot_px: f64) -> (f64, f64) {
+        let u = self.along_at(spot_px);
+        let v = self.across_at(u);
+        if self.steep { (v, u) } else { (u, v) }
+    }
+
+    /// Perpendicular distance of `(x, y)` from the line, pixels.
+    pub fn distance_px(&self, p: (f64, f64)) -> f64 {
+        let (s, c) = (libm::sin(self.angle_rad), libm::cos(self.angle_rad));
+        ((p.0 - self.origin.0) * s - (p.1 - self.origin.1) * c).abs()
+    }
+
+    /// Pixels along the line inside a `width` x `height` frame (its chord).
+    pub fn chord_px(&self, width: usize, height: usize) -> f64 {
+        let (n_along, n_across) = if self.steep { (height, width) } else { (width, height) };
+        // The along-axis span whose across coordinate stays in the frame.
+        let (mut lo, mut hi) = (0.0f64, n_along as f64 - 1.0);
+        if self.k != 0.0 {
+            let a = self.along_origin() + (-0.5 - self.across_at(self.along_origin())) / self.k;
+            let b =
+                self.along_origin() + (n_across as f64 - 0.5 - self.across_at(self.along_origin())) / self.k;
+            lo = lo.max(a.min(b));
+            hi = hi.min(a.max(b));
+        }
+        ((hi - lo).max(0.0) + 1.0) * libm::sqrt(1.0 + self.k * self.k)
+    }
+
+    /// Whether every field is finite.
+    pub fn is_finite(&self) -> bool {
+        self.origin.0.is_finite() && self.origin.1.is_finite() && self.angle_rad.is_finite()
     }
 }
 
@@ -106,9 +251,9 @@ pub struct BandStats {
 /// A laser return.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Detection {
-    /// Sub-pixel column of the spot.
+    /// Column of the spot (sub-pixel for a shallow line, the winning column for a steep one).
     pub x_px: f64,
-    /// Row of the spot.
+    /// Row of the spot (the winning row for a shallow line, sub-pixel for a steep one).
     pub y_px: f64,
     /// Offset along the line from the principal point, pixels (the `d` of Eq 1, in pixels).
     pub spot_px: f64,
@@ -137,6 +282,10 @@ pub struct SpotDetector {
     cfg: SpotConfig,
     prof: [u8; MAX_WIDTH],
     band_rows: usize,
+    /// Pixels along the line's axis in the last band (columns, or rows for a steep line).
+    len: usize,
+    /// Whether the last band was walked along rows.
+    steep: bool,
     s1: [u32; MAX_WIDTH + 1],
     s2: [u32; MAX_WIDTH + 1],
     /// Recent spot columns (a ring), for the temporal prior.
@@ -161,6 +310,8 @@ impl SpotDetector {
             cfg,
             prof: [0; MAX_WIDTH],
             band_rows: 0,
+            len: 0,
+            steep: false,
             s1: [0; MAX_WIDTH + 1],
             s2: [0; MAX_WIDTH + 1],
             recent: [0.0; RECENT],
@@ -169,8 +320,9 @@ impl SpotDetector {
         }
     }
 
-    /// Only look for the return between these columns: where the range model puts the
-    /// plausible ranges (e.g. 0.25 m to 10 m). A distractor outside cannot win.
+    /// Only look for the return between these columns (rows, for a steep line: the along-axis
+    /// coordinates of [`EpipolarLine::along_at`]): where the range model puts the plausible
+    /// ranges (e.g. 0.25 m to 10 m). A distractor outside cannot win.
     pub fn set_search_columns(&mut self, lo: f64, hi: f64) {
         self.columns = (lo.min(hi), lo.max(hi));
     }
@@ -197,9 +349,15 @@ impl SpotDetector {
         self.recent_n = 0;
     }
 
-    /// Pass 1: column maxima of the band and the exposure counts.
+    /// Pass 1: maxima across the band at each pixel along the line (per column, or per row
+    /// for a steep line) and the exposure counts.
     fn band(&mut self, img: &GrayView, line: &EpipolarLine, band_rows: usize) -> BandStats {
+        self.steep = line.is_steep();
+        if self.steep {
+            return self.band_steep(img, line, band_rows);
+        }
         let w = img.width().min(MAX_WIDTH);
+        self.len = w;
         let h = img.height() as i64;
         let br = band_rows as i64;
         let mut st = BandStats::default();
@@ -238,26 +396,80 @@ impl SpotDetector {
         st
     }
 
+    /// Pass 1 for a steep line: the band at each row is a run of that row's pixels.
+    fn band_steep(&mut self, img: &GrayView, line: &EpipolarLine, band_rows: usize) -> BandStats {
+        let h = img.height().min(MAX_WIDTH);
+        let w = img.width() as i64;
+        let br = band_rows as i64;
+        let mut st = BandStats::default();
+        self.len = h;
+        self.band_rows = band_rows;
+        for y in 0..h {
+            let xc = libm::round(line.across_at(y as f64)) as i64;
+            let (a, b) = ((xc - br).max(0), (xc + br).min(w - 1));
+            let mut m = 0u8;
+            if a <= b {
+                for &v in &img.row(y)[a as usize..=b as usize] {
+                    st.n1 += (v >= 252) as u32;
+                    st.n2 += (v.wrapping_sub(248) < 4) as u32;
+                    m = m.max(v);
+                }
+                st.pixels += (b - a + 1) as u32;
+            }
+            self.prof[y] = m;
+        }
+        st.max = self.prof[..h].iter().copied().max().unwrap_or(0);
+        st
+    }
+
+    /// The pixel at along-axis coordinate `u` and across-axis coordinate `v` of the last band's
+    /// orientation, `None` off the frame.
+    #[inline]
+    fn pix(&self, img: &GrayView, u: i64, v: i64) -> Option<u8> {
+        let (x, y) = if self.steep { (v, u) } else { (u, v) };
+        ((0..img.width() as i64).contains(&x) && (0..img.height() as i64).contains(&y))
+            .then(|| img.get(x as usize, y as usize))
+    }
+
     /// Detect the laser return in `img` near `line`.
     pub fn detect(&mut self, img: &GrayView, line: &EpipolarLine) -> FrameResult {
         let mut stats = self.band(img, line, self.cfg.band_rows);
         let detection = self.find(img, line, self.cfg.row_sigma_px);
         if let Some(d) = detection {
-            self.recent[self.recent_n % RECENT] = d.x_px;
+            let u = if self.steep { d.y_px } else { d.x_px };
+            self.recent[self.recent_n % RECENT] = u;
             self.recent_n += 1;
             // Expose for the spot itself: count N1 and N2 around it, so that a lamp elsewhere on
             // the band does not dim the spot (the whole band when there is no spot).
-            stats = spot_stats(img, line, d.x_px, self.cfg.band_rows);
+            stats = spot_stats(img, line, u, self.cfg.band_rows);
         }
         FrameResult { detection, stats }
     }
 
     /// Image-wide search, for self-calibration: the best spot anywhere in the frame, with no
-    /// line to favour (the row prior and the temporal prior are off).
+    /// line to favour (the row prior and the temporal prior are off). Searches along the rows
+    /// (the spot's column is located to sub-pixel precision, for a line that runs across the
+    /// image); [`SpotDetector::detect_anywhere_along`] searches either way.
     pub fn detect_anywhere(&mut self, img: &GrayView) -> Option<Detection> {
-        let h = img.height();
-        let line = EpipolarLine::horizontal(img.width(), (h as f64 - 1.0) / 2.0);
-        let half = h.div_ceil(2);
+        self.detect_anywhere_along(img, false)
+    }
+
+    /// Image-wide search along the rows (`steep == false`: every column's maximum, the spot's
+    /// column to sub-pixel precision) or down the columns (`steep == true`: every row's maximum,
+    /// the spot's row to sub-pixel precision, for a line that runs up and down the image).
+    pub fn detect_anywhere_along(&mut self, img: &GrayView, steep: bool) -> Option<Detection> {
+        let (w, h) = (img.width(), img.height());
+        let (line, half) = if steep {
+            (
+                EpipolarLine::new(
+                    ((w as f64 - 1.0) / 2.0, (h as f64 - 1.0) / 2.0),
+                    core::f64::consts::FRAC_PI_2,
+                ),
+                w.div_ceil(2),
+            )
+        } else {
+            (EpipolarLine::horizontal(w, (h as f64 - 1.0) / 2.0), h.div_ceil(2))
+        };
         let (saved_n, saved_cols) = (self.recent_n, self.columns);
         self.recent_n = 0;
         self.columns = (f64::NEG_INFINITY, f64::INFINITY);
@@ -269,7 +481,7 @@ impl SpotDetector {
     }
 
     fn find(&mut self, img: &GrayView, line: &EpipolarLine, row_sigma: f64) -> Option<Detection> {
-        let w = img.width().min(MAX_WIDTH);
+        let w = self.len;
         let cfg = self.cfg;
         // Running sums of l and l^2.
         self.s1[0] = 0;
@@ -335,17 +547,16 @@ impl SpotDetector {
         best.and_then(|c| self.locate(img, line, &c))
     }
 
-    /// Offset from the line's row of the band pixel that holds column `x`'s maximum.
+    /// Offset across the line of the band pixel that holds along-axis position `x`'s maximum
+    /// (rows for a shallow line, columns for a steep one).
     fn row_of(&self, img: &GrayView, line: &EpipolarLine, x: usize) -> i64 {
-        let yc = libm::round(line.y_at(x as f64)) as i64;
+        let yc = libm::round(line.across_at(x as f64)) as i64;
         let br = self.band_rows as i64;
-        let h = img.height() as i64;
         let target = self.prof[x];
         // Nearest to the line first, so that ties favour the line.
         for d in 0..=br {
             for k in [d, -d] {
-                let y = yc + k;
-                if (0..h).contains(&y) && img.get(x, y as usize) == target {
+                if self.pix(img, x as i64, yc + k) == Some(target) {
                     return k;
                 }
             }
@@ -364,7 +575,7 @@ impl SpotDetector {
         row_sigma: f64,
     ) -> Option<Scored> {
         let cfg = &self.cfg;
-        let w = img.width().min(MAX_WIDTH);
+        let w = self.len;
         let peak = self.prof[x] as f64;
         // Local background: the lower of the two flanks just outside the largest window.
         let t = cfg.scales[2].1;
@@ -392,8 +603,8 @@ impl SpotDetector {
             b += 1;
         }
         let fwhm = (b - a + 1) as f64;
-        // Row on the line.
-        let y_line = line.y_at(x as f64);
+        // Row (column, for a steep line) on the line.
+        let y_line = line.across_at(x as f64);
         let k = self.row_of(img, line, x) as f64;
         let dy = libm::round(y_line) + k - y_line;
         // The weights: each in 0..=1.
@@ -418,8 +629,8 @@ impl SpotDetector {
     fn locate(&self, img: &GrayView, line: &EpipolarLine, c: &Scored) -> Option<Detection> {
         let Scored { x, score, filter, scale, contrast, local_bg } = *c;
         let cfg = &self.cfg;
-        let w = img.width().min(MAX_WIDTH);
-        let y_line = line.y_at(x as f64);
+        let w = self.len;
+        let y_line = line.across_at(x as f64);
         // Sub-pixel centroid, Eq (7): over the segment above a tenth of the peak (within the
         // winning window), summed over the spot's rows, background removed.
         let tt = cfg.scales[scale].1;
@@ -433,7 +644,6 @@ impl SpotDetector {
             b += 1;
         }
         let yc = libm::round(y_line) as i64 + self.row_of(img, line, x);
-        let h = img.height() as i64;
         // Background under the spot: from rows 4-6 away on both sides, per column, smoothed to a
         // straight line across the window (a lamp's glow nearby slopes; a flat estimate would
         // pull the centroid up the slope).
@@ -442,9 +652,8 @@ impl SpotDetector {
         for xx in lo_c..=hi_c {
             let (mut cs, mut cn) = (0.0, 0.0);
             for dy in [-6i64, -5, -4, 4, 5, 6] {
-                let y = yc + dy;
-                if y >= 0 && y < h {
-                    cs += img.get(xx, y as usize) as f64;
+                if let Some(v) = self.pix(img, xx as i64, yc + dy) {
+                    cs += v as f64;
                     cn += 1.0;
                 }
             }
@@ -468,9 +677,8 @@ impl SpotDetector {
             let bg = bg0 + bg1 * (xx as f64 - x as f64);
             let mut v = 0.0;
             for dy in -2i64..=2 {
-                let y = yc + dy;
-                if y >= 0 && y < h {
-                    v += img.get(xx, y as usize) as f64 - bg;
+                if let Some(p) = self.pix(img, xx as i64, yc + dy) {
+                    v += p as f64 - bg;
                 }
             }
             v
@@ -500,15 +708,8 @@ impl SpotDetector {
             xc = swx / sw;
         }
         let xc = swx / sw;
-        Some(Detection {
-            x_px: xc,
-            y_px: yc as f64,
-            spot_px: (xc - line.cx) * libm::sqrt(1.0 + line.slope * line.slope),
-            score,
-            filter,
-            scale,
-            contrast,
-        })
+        let (x_px, y_px) = if self.steep { (yc as f64, xc) } else { (xc, yc as f64) };
+        Some(Detection { x_px, y_px, spot_px: line.spot_px_at(xc), score, filter, scale, contrast })
     }
 }
 
@@ -523,19 +724,31 @@ struct Scored {
     local_bg: f64,
 }
 
-/// N1, N2 and the maximum in a window of 33 columns around the spot, over the band's rows.
-fn spot_stats(img: &GrayView, line: &EpipolarLine, x: f64, band_rows: usize) -> BandStats {
-    let w = img.width();
-    let h = img.height() as i64;
-    let (x0, x1) = ((x as usize).saturating_sub(16), (x as usize + 16).min(w - 1));
-    let yc = libm::round(line.y_at(x)) as i64;
+/// N1, N2 and the maximum in a window of 33 pixels along the line around the spot (at
+/// along-axis coordinate `u`), over the band.
+fn spot_stats(img: &GrayView, line: &EpipolarLine, u: f64, band_rows: usize) -> BandStats {
+    let (w, h) = (img.width(), img.height());
     let mut st = BandStats::default();
-    for y in (yc - band_rows as i64).max(0)..=(yc + band_rows as i64).min(h - 1) {
-        for &v in &img.row(y as usize)[x0..=x1] {
-            st.n1 += (v >= 252) as u32;
-            st.n2 += (248..=251).contains(&v) as u32;
-            st.max = st.max.max(v);
-            st.pixels += 1;
+    let mut count = |v: u8| {
+        st.n1 += (v >= 252) as u32;
+        st.n2 += (248..=251).contains(&v) as u32;
+        st.max = st.max.max(v);
+        st.pixels += 1;
+    };
+    let vc = libm::round(line.across_at(u)) as i64;
+    let br = band_rows as i64;
+    if line.is_steep() {
+        let (y0, y1) = ((u as usize).saturating_sub(16), (u as usize + 16).min(h - 1));
+        let (x0, x1) = ((vc - br).max(0), (vc + br).min(w as i64 - 1));
+        if x0 <= x1 {
+            for y in y0..=y1 {
+                img.row(y)[x0 as usize..=x1 as usize].iter().for_each(|&v| count(v));
+            }
+        }
+    } else {
+        let (x0, x1) = ((u as usize).saturating_sub(16), (u as usize + 16).min(w - 1));
+        for y in (vc - br).max(0)..=(vc + br).min(h as i64 - 1) {
+            img.row(y as usize)[x0..=x1].iter().for_each(|&v| count(v));
         }
     }
     st
@@ -549,25 +762,26 @@ pub fn brightest_pixel(
     band_rows: usize,
     min_contrast: f64,
 ) -> Option<Detection> {
-    let w = img.width();
-    let h = img.height() as i64;
-    let (mut best, mut bx, mut by) = (0u8, 0usize, 0i64);
+    let steep = line.is_steep();
+    let (w, h) = (img.width() as i64, img.height() as i64);
+    let (n_along, n_across) = if steep { (h, w) } else { (w, h) };
+    let at = |u: i64, v: i64| -> Option<u8> {
+        let (x, y) = if steep { (v, u) } else { (u, v) };
+        ((0..w).contains(&x) && (0..h).contains(&y)).then(|| img.get(x as usize, y as usize))
+    };
+    let (mut best, mut bu, mut bv) = (0u8, 0i64, 0i64);
     let mut sum = 0u64;
     let mut n = 0u64;
-    for x in 0..w {
-        let yc = libm::round(line.y_at(x as f64)) as i64;
+    for u in 0..n_along {
+        let vc = libm::round(line.across_at(u as f64)) as i64;
         for k in -(band_rows as i64)..=(band_rows as i64) {
-            let y = yc + k;
-            if y < 0 || y >= h {
-                continue;
-            }
-            let v = img.get(x, y as usize);
+            let Some(v) = at(u, vc + k) else { continue };
             sum += v as u64;
             n += 1;
             if v > best {
                 best = v;
-                bx = x;
-                by = y;
+                bu = u;
+                bv = vc + k;
             }
         }
     }
@@ -575,21 +789,22 @@ pub fn brightest_pixel(
     if (best as f64 - mean) < min_contrast {
         return None;
     }
-    let (mut sw, mut swx) = (0.0, 0.0);
-    for y in (by - 2).max(0)..=(by + 2).min(h - 1) {
-        for x in bx.saturating_sub(4)..=(bx + 4).min(w - 1) {
-            let v = img.get(x, y as usize) as f64 - mean;
-            if v > 0.0 {
-                sw += v;
-                swx += v * x as f64;
+    let (mut sw, mut swu) = (0.0, 0.0);
+    for v in (bv - 2).max(0)..=(bv + 2).min(n_across - 1) {
+        for u in (bu - 4).max(0)..=(bu + 4).min(n_along - 1) {
+            let p = at(u, v).map_or(0.0, |p| p as f64) - mean;
+            if p > 0.0 {
+                sw += p;
+                swu += p * u as f64;
             }
         }
     }
-    let xc = if sw > 0.0 { swx / sw } else { bx as f64 };
+    let uc = if sw > 0.0 { swu / sw } else { bu as f64 };
+    let (x_px, y_px) = if steep { (bv as f64, uc) } else { (uc, bv as f64) };
     Some(Detection {
-        x_px: xc,
-        y_px: by as f64,
-        spot_px: (xc - line.cx) * libm::sqrt(1.0 + line.slope * line.slope),
+        x_px,
+        y_px,
+        spot_px: line.spot_px_at(uc),
         score: 1.0,
         filter: 1.0,
         scale: 0,
