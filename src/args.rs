@@ -63,6 +63,18 @@ pub struct SensorArgs {
 }
 
 impl SensorArgs {
+    /// The options as given, nothing filled in (for calibration, which derives the rest).
+    pub fn given(&self) -> vcane_pipeline::calibration::DesignGiven {
+        vcane_pipeline::calibration::DesignGiven {
+            baseline_m: self.baseline_mm.map(|v| v * 1e-3),
+            vergence_rad: self.vergence_deg.map(f64::to_radians),
+            focal_m: self.focal_mm.map(|v| v * 1e-3),
+            pixel_pitch_m: self.pixel_pitch_um.map(|v| v * 1e-6),
+            pixels: self.pixels,
+            divergence_rad: self.divergence_mrad.map(|v| v * 1e-3),
+        }
+    }
+
     /// The sensor, with the prototype's values where options are absent (not validated).
     pub fn sensor(&self) -> Sensor {
         let p = Sensor::PROTOTYPE;

@@ -120,21 +120,21 @@ pub fn run(a: DemoArgs) -> Result<()> {
     let scene = vcane_sim::library::builtin("walk-curb-stairs")?;
     println!("vcane demo: {}", scene.description);
     // The device and its self-calibration.
-    let (cfg, (calib, lfit, rfit)) =
-        vcane_pipeline::calibration::simulated_device(a.seed).map_err(anyhow::Error::msg)?;
+    let (cfg, fitted) = vcane_pipeline::calibration::simulated_device(a.seed).map_err(anyhow::Error::msg)?;
+    let calib = fitted.calibration;
     let device = cfg.device;
     let line = true_line(&device);
     let band = {
-        let y = line.y_at(line.cx).round() as usize;
+        let y = line.origin().1.round() as usize;
         Some((y.saturating_sub(60), (y + 60).min(device.camera.height)))
     };
     vcane_io::write_json_atomic(&a.out.join("calib.json"), &calib)?;
     println!(
         "  calibration: epipolar line at row {:.2} (true {:.2}), RMS {:.2} px; range model RMS {:.3} px",
-        lfit.line.y_at_cx,
-        line.y_at(line.cx),
-        lfit.rms_px,
-        rfit.map_or(0.0, |f| f.rms_px)
+        fitted.line.line.origin().1,
+        line.origin().1,
+        fitted.line.rms_px,
+        fitted.fit.map_or(0.0, |f| f.rms_px)
     );
     // The walk.
     let d = scene.device;

@@ -157,7 +157,7 @@ pub fn run(cfg: &AccuracyConfig) -> Result<AccuracyReport, String> {
     let sensor = Sensor::PROTOTYPE;
     let dev = Device::misaligned(sensor, cfg.device_seed);
     let (w, h) = (dev.camera.width, dev.camera.height);
-    let (cx, _) = dev.principal_point();
+    let (cx, cy) = dev.principal_point();
     let lim = ExposureLimits::default();
     let mut rng = ChaCha8Rng::seed_from_u64(cfg.seed);
     let mut img = vec![0u8; w * h];
@@ -195,7 +195,7 @@ pub fn run(cfg: &AccuracyConfig) -> Result<AccuracyReport, String> {
             pts.push((d.x_px, d.y_px));
         }
     }
-    let fit = fit_epipolar_line(&pts, 1.5, cx).map_err(|e| format!("epipolar calibration: {e}"))?;
+    let fit = fit_epipolar_line(&pts, 1.5, (cx, cy)).map_err(|e| format!("epipolar calibration: {e}"))?;
     let line = fit.line;
     // 2. Range model from frames at known distances (median of a few frames each).
     let mut known = Vec::new();
@@ -244,8 +244,8 @@ pub fn run(cfg: &AccuracyConfig) -> Result<AccuracyReport, String> {
     let results = results.into_iter().collect::<Result<Vec<_>, _>>()?;
     Ok(AccuracyReport {
         line: EpipolarLineReport {
-            y_at_cx: line.y_at_cx,
-            slope: line.slope,
+            y_at_cx: line.origin().1,
+            slope: line.slope(),
             true_y_at_cx: true_line(cx),
             true_slope: (true_line(cx + 100.0) - true_line(cx)) / 100.0,
             inliers: fit.inliers,
@@ -259,7 +259,7 @@ pub fn run(cfg: &AccuracyConfig) -> Result<AccuracyReport, String> {
 
 /// Search only where ranges from 0.25 m to 10 m land.
 pub fn set_columns(det: &mut SpotDetector, model: &RangeModel, line: &EpipolarLine) {
-    let c = |r: f64| line.cx + model.spot_px(r) / (1.0 + line.slope * line.slope).sqrt();
+    let c = |r: f64| line.along_at(model.spot_px(r));
     det.set_search_columns(c(10.0) - 6.0, c(0.25) + 6.0);
 }
 

@@ -11,6 +11,13 @@
 //! ```
 //! `range_model.fitted` says whether the model was refined from frames at known distances
 //! (otherwise it is the nominal design).
+//!
+//! The line is held in one of two forms. A line within 45 deg of the rows whose spot positions
+//! grow with the column is written as before, `cx`, `y_at_cx`, `slope` (`y = y_at_cx + slope
+//! (x - cx)`, positions measured from `(cx, y_at_cx)`); any other line (the laser above or below
+//! the camera, a steep tilt, positions growing the other way) as its origin and direction:
+//! `"x0": 10.2, "y0": 239.5, "angle_deg": 90.3` (degrees from +x towards +y, image rows down).
+//! Both forms are read.
 
 use serde::{Deserialize, Serialize};
 use vcane_core::spot::EpipolarLine;
@@ -67,6 +74,12 @@ pub enum CalibError {
         /// The file.
         source_name: String,
     },
+    /// The epipolar line has neither (or both) of its forms.
+    #[error("{source_name}: epipolar_line needs either cx, y_at_cx and slope, or x0, y0 and angle_deg")]
+    LineForm {
+        /// The file.
+        source_name: String,
+    },
 }
 
 impl ImageSize {
@@ -87,19 +100,64 @@ pub struct ImageSize {
     pub height: usize,
 }
 
-/// The epipolar line.
+/// The epipolar line, in the slope form (`cx`, `y_at_cx`, `slope`) or the general one (`x0`,
+/// `y0`, `angle_deg`).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct LineJson {
-    /// Principal point column.
-    pub cx: f64,
-    /// Row at `cx`.
-    pub y_at_cx: f64,
-    /// Rows per column.
-    pub slope: f64,
+    /// Slope form: principal point column.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub cx: Option<f64>,
+    /// Slope form: row at `cx`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub y_at_cx: Option<f64>,
+    /// Slope form: rows per column.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub slope: Option<f64>,
+    /// General form: origin column.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub x0: Option<f64>,
+    /// General form: origin row.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub y0: Option<f64>,
+    /// General form: direction in which spot positions grow, degrees from +x towards +y.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub angle_deg: Option<f64>,
     /// RANSAC inliers.
     pub inliers: usize,
     /// RMS perpendicular residual, pixels.
     pub rms_px: f64,
+}
+
+impl LineJson {
+    /// The JSON of a core line: the slope form when it fits (a shallow line, positions growing
+    /// with the column), else the general one.
+    pub fn from_line(line: &EpipolarLine, inliers: usize, rms_px: f64) -> Self {
+        let (x, y) = line.origin();
+        let empty = LineJson {
+            cx: None,
+            y_at_cx: None,
+            slope: None,
+            x0: None,
+            y0: None,
+            angle_deg: None,
+            inliers,
+            rms_px,
+        };
+        if !line.is_steep() && line.spot_px_at(x + 1.0) > 0.0 {
+            LineJson { cx: Some(x), y_at_cx: Some(y), slope: Some(line.slope()), ..empty }
+        } else {
+            LineJson { x0: Some(x), y0: Some(y), angle_deg: Some(line.angle_rad().to_degrees()), ..empty }
+        }
+    }
+
+    /// The core line, `None` when the fields hold neither form (or both).
+    pub fn line(&self) -> Option<EpipolarLine> {
+        match (self.cx, self.y_at_cx, self.slope, self.x0, self.y0, self.angle_deg) {
+            (Some(cx), Some(y), Some(s), None, None, None) => Some(EpipolarLine::from_slope(cx, y, s)),
+            (None, None, None, Some(x), Some(y), Some(a)) => Some(EpipolarLine::new((x, y), a.to_radians())),
+            _ => None,
+        }
+    }
 }
 
 /// The range model.
@@ -123,6 +181,12 @@ pub struct ModelJson {
     pub fitted: bool,
     /// RMS spot residual of the fit, pixels.
     pub rms_px: Option<f64>,
+    /// Nearest and farthest calibration shot, metres (files before shots were counted: absent).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub shots_span_m: Option<[f64; 2]>,
+    /// Distinct calibration distances.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub shots: Option<usize>,
 }
 
 /// The whole file.
@@ -137,13 +201,12 @@ pub struct Calibration {
 }
 
 impl Calibration {
-    /// The core line.
+    /// The core line (checked when the file was read; a line in neither form is horizontal
+    /// through the image's middle).
     pub fn line(&self) -> EpipolarLine {
-        EpipolarLine {
-            cx: self.epipolar_line.cx,
-            y_at_cx: self.epipolar_line.y_at_cx,
-            slope: self.epipolar_line.slope,
-        }
+        self.epipolar_line.line().unwrap_or_else(|| {
+            EpipolarLine::horizontal(self.image.width, (self.image.height as f64 - 1.0) / 2.0)
+        })
     }
 
     /// The core range model.
@@ -184,6 +247,8 @@ impl Calibration {
                 offset_px: model.offset_px,
                 fitted,
                 rms_px,
+                shots_span_m: None,
+                shots: None,
             },
         }
     }
@@ -210,8 +275,8 @@ impl Calibration {
         if let Err(e) = c.model().sensor.validate() {
             return Err(CalibError::RangeModel { source_name, message: e.to_string() });
         }
-        let l = c.epipolar_line;
-        if !(l.cx.is_finite() && l.y_at_cx.is_finite() && l.slope.is_finite()) {
+        let Some(l) = c.epipolar_line.line() else { return Err(CalibError::LineForm { source_name }) };
+        if !l.is_finite() {
             return Err(CalibError::LineNotFinite { source_name });
         }
         Ok(c)
@@ -228,13 +293,39 @@ mod tests {
         let p = dir.path().join("c.json");
         let c = Calibration::new(
             ImageSize { width: 1024, height: 768 },
-            LineJson { cx: 511.5, y_at_cx: 383.0, slope: 0.01, inliers: 20, rms_px: 0.3 },
+            LineJson::from_line(&EpipolarLine::from_slope(511.5, 383.0, 0.01), 20, 0.3),
             RangeModel::nominal(Sensor::PROTOTYPE),
             false,
             None,
         );
         crate::write_json_atomic(&p, &c).unwrap();
         assert_eq!(Calibration::read(&p).unwrap(), c);
+        // A vertical line, and a horizontal one whose positions grow to the left: the general form.
+        for l in [
+            EpipolarLine::new((10.25, 239.5), 91.0f64.to_radians()),
+            EpipolarLine::from_slope(511.5, 383.0, 0.01).reversed(),
+        ] {
+            let c = Calibration { epipolar_line: LineJson::from_line(&l, 20, 0.3), ..c };
+            crate::write_json_atomic(&p, &c).unwrap();
+            let text = std::fs::read_to_string(&p).unwrap();
+            assert!(text.contains("angle_deg") && !text.contains("slope"), "{text}");
+            let back = Calibration::read(&p).unwrap().line();
+            assert!((back.angle_rad() - l.angle_rad()).abs() < 1e-12 && back.origin() == l.origin());
+            assert!((back.spot_px_at(100.0) - l.spot_px_at(100.0)).abs() < 1e-9);
+        }
+        // A file written before the general form (no shot fields) still reads, the same line.
+        let old = r#"{"image":{"width":1024,"height":768},
+            "epipolar_line":{"cx":511.5,"y_at_cx":383.7,"slope":0.0178,"inliers":24,"rms_px":0.43},
+            "range_model":{"baseline_m":0.08,"vergence_rad":0.1937,"focal_m":0.006,"pixel_pitch_m":4.65e-6,
+            "pixels":1024,"divergence_rad":0.002,"offset_px":0.0,"fitted":false,"rms_px":null}}"#;
+        let c = Calibration::from_json(old, "old.json").unwrap();
+        assert_eq!(c.line(), EpipolarLine::from_slope(511.5, 383.7, 0.0178));
+        // Both forms, or half of one: an error naming the file.
+        let both = old.replace("\"slope\":0.0178", "\"slope\":0.0178,\"angle_deg\":1.0");
+        let e = Calibration::from_json(&both, "both.json").unwrap_err();
+        assert!(matches!(e, CalibError::LineForm { .. }) && e.to_string().contains("both.json"), "{e}");
+        let half = old.replace("\"slope\":0.0178,", "");
+        assert!(matches!(Calibration::from_json(&half, "h.json"), Err(CalibError::LineForm { .. })));
         std::fs::write(&p, "{\"image\": 3}").unwrap();
         assert!(Calibration::read(&p).unwrap_err().to_string().contains("c.json:1"));
     }
@@ -245,7 +336,7 @@ mod tests {
     fn huge_or_empty_image_size_is_an_error_naming_the_limit() {
         let good = Calibration::new(
             ImageSize { width: 1024, height: 768 },
-            LineJson { cx: 511.5, y_at_cx: 383.0, slope: 0.01, inliers: 20, rms_px: 0.3 },
+            LineJson::from_line(&EpipolarLine::from_slope(511.5, 383.0, 0.01), 20, 0.3),
             RangeModel::nominal(Sensor::PROTOTYPE),
             false,
             None,

@@ -1,26 +1,243 @@
 //! Calibrating a triangulation device from frames: what `vcane calibrate` and the demo share.
-//! Frames at different distances give the epipolar line (image-wide search, RANSAC, TLS); frames
-//! at known distances also give the range model (a trimmed mean of the spot position at each
-//! distance, then the least-squares fit of Eq 1).
+//!
+//! 1. **The epipolar line**, at any angle: every frame is searched image-wide twice, along the
+//!    rows (each column's brightest pixel, for a line that runs across the image) and down the
+//!    columns (each row's, for a line that runs up and down), without assuming where the spot
+//!    is; RANSAC and a total-least-squares fit on each set of detections; the fit whose direction
+//!    agrees with its search wins (a shallow line from the row search, else a steep one from the
+//!    column search).
+//! 2. **The range model**, from shots at known distances: each frame at a known distance is
+//!    searched along the fitted line, the shots at one distance merged (the trimmed mean of their
+//!    positions, its standard error from their spread); the line is oriented so that far returns
+//!    sit at smaller positions; the three-parameter form of Eq (1) is fitted (three distances are
+//!    enough, more refine it), and the sensor recovered from it with whichever design value is
+//!    given ([`vcane_core::spot::calib::sensor_from_moebius`]). Its uncertainty is reported at the
+//!    shots and across the working range.
+//!
+//! A design option that was not given is derived (the pixel count from the frames along the
+//! line, the baseline, vergence and focal length from the shots) or the error names it; the
+//! prototype's values are used only when asked for.
 
 use vcane_core::RangeModel;
 use vcane_core::Sensor;
 use vcane_core::image::GrayView;
-use vcane_core::spot::calib::{LineFit, RangeFit, fit_epipolar_line, fit_range_model};
+use vcane_core::spot::calib::{
+    Design, FitError, Gauge, LineFit, Moebius, Shot, ShotFit, fit_epipolar_line, fit_shots,
+    sensor_from_moebius,
+};
 use vcane_core::spot::{SpotConfig, SpotDetector};
 use vcane_io::calib::{Calibration, ImageSize, LineJson};
 
-/// A calibration with the line fit and, when frames at known ranges were given, the range fit.
-pub type Fitted = (Calibration, LineFit, Option<RangeFit>);
+/// What is known of the device's design: every field left `None` is derived from the frames
+/// and shots, or named in the error when it cannot be.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct DesignGiven {
+    /// Baseline, metres.
+    pub baseline_m: Option<f64>,
+    /// Vergence, radians.
+    pub vergence_rad: Option<f64>,
+    /// Focal length, metres.
+    pub focal_m: Option<f64>,
+    /// Pixel pitch, metres.
+    pub pixel_pitch_m: Option<f64>,
+    /// Pixels along the epipolar line.
+    pub pixels: Option<u32>,
+    /// Full laser divergence, radians.
+    pub divergence_rad: Option<f64>,
+}
 
-/// Collects detections frame by frame.
+impl DesignGiven {
+    /// Every value of a sensor given.
+    pub fn full(s: Sensor) -> Self {
+        DesignGiven {
+            baseline_m: Some(s.baseline_m),
+            vergence_rad: Some(s.vergence_rad),
+            focal_m: Some(s.focal_m),
+            pixel_pitch_m: Some(s.pixel_pitch_m),
+            pixels: Some(s.pixels),
+            divergence_rad: Some(s.divergence_rad),
+        }
+    }
+
+    /// The values not given taken from `s` (an explicit choice: the prototype's, say).
+    pub fn or(self, s: Sensor) -> Self {
+        let f = DesignGiven::full(s);
+        DesignGiven {
+            baseline_m: self.baseline_m.or(f.baseline_m),
+            vergence_rad: self.vergence_rad.or(f.vergence_rad),
+            focal_m: self.focal_m.or(f.focal_m),
+            pixel_pitch_m: self.pixel_pitch_m.or(f.pixel_pitch_m),
+            pixels: self.pixels.or(f.pixels),
+            divergence_rad: self.divergence_rad.or(f.divergence_rad),
+        }
+    }
+
+    /// The command-line names of the geometry options not given (baseline, vergence, focal
+    /// length, pixel pitch).
+    pub fn missing(&self) -> Vec<&'static str> {
+        let mut m = Vec::new();
+        for (given, name) in [
+            (self.baseline_m.is_some(), "--baseline-mm"),
+            (self.vergence_rad.is_some(), "--vergence-deg"),
+            (self.focal_m.is_some(), "--focal-mm"),
+            (self.pixel_pitch_m.is_some(), "--pixel-pitch-um"),
+        ] {
+            if !given {
+                m.push(name);
+            }
+        }
+        m
+    }
+}
+
+/// Why a calibration failed. Each names the frames or shots concerned.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum CalibrationError {
+    /// No frames were added.
+    #[error("no frames")]
+    NoFrames,
+    /// A frame of another size than the first.
+    #[error("{name}: {width}x{height} frame, the others are {first_w}x{first_h}")]
+    FrameSize {
+        /// The frame.
+        name: String,
+        /// Its width.
+        width: usize,
+        /// Its height.
+        height: usize,
+        /// The first frame's width.
+        first_w: usize,
+        /// The first frame's height.
+        first_h: usize,
+    },
+    /// A frame wider (or, for a steep line, taller) than the detector handles.
+    #[error("{width}x{height} frames: the detector handles at most {max} pixels along the line")]
+    TooLarge {
+        /// Width.
+        width: usize,
+        /// Height.
+        height: usize,
+        /// The limit.
+        max: usize,
+    },
+    /// No line fits the detections.
+    #[error(
+        "epipolar line from {rows} detections searching along the rows and {cols} searching down \
+         the columns, in {frames} frames: {reason}"
+    )]
+    Line {
+        /// Detections of the row search.
+        rows: usize,
+        /// Detections of the column search.
+        cols: usize,
+        /// Frames.
+        frames: usize,
+        /// Why the fit failed.
+        reason: String,
+    },
+    /// The spot is off the line in most frames: it does not stay on one line.
+    #[error(
+        "the spot stays on one line in only {inliers} of {found} frames where it was found (off \
+         the line: {names}): the line is not fixed (the laser or camera moved between frames?)"
+    )]
+    LineFlips {
+        /// Frames on the line.
+        inliers: usize,
+        /// Frames with a detection.
+        found: usize,
+        /// Frames off the line.
+        names: String,
+    },
+    /// A shot at a distance where the spot was not found in most frames.
+    #[error("no return on the epipolar line in {missing} of {total} frames at {range_m:.3} m ({names})")]
+    SpotMissing {
+        /// The distance.
+        range_m: f64,
+        /// Frames without a return.
+        missing: usize,
+        /// Frames at that distance.
+        total: usize,
+        /// Their names.
+        names: String,
+    },
+    /// The range model cannot be fitted to the shots.
+    #[error("range model from {shots} distances ({names}): {reason}")]
+    Range {
+        /// Distinct distances.
+        shots: usize,
+        /// The shots' frames, by distance.
+        names: String,
+        /// Why.
+        reason: String,
+    },
+    /// A design option is needed and missing.
+    #[error("{0}")]
+    Design(String),
+}
+
+/// One distance of the calibration shots.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ShotReport {
+    /// Hand-measured range, metres.
+    pub range_m: f64,
+    /// Frames at this distance.
+    pub frames: usize,
+    /// Frames with a return on the line.
+    pub found: usize,
+    /// Trimmed-mean spot position, pixels along the line.
+    pub spot_px: f64,
+    /// Its standard error, pixels.
+    pub sigma_px: f64,
+    /// The calibrated model's range for `spot_px`, metres.
+    pub model_range_m: f64,
+    /// The model's standard deviation there, metres.
+    pub sigma_m: f64,
+}
+
+/// Everything a calibration found.
+#[derive(Clone, Debug)]
+pub struct Fitted {
+    /// What goes in `calib.json`.
+    pub calibration: Calibration,
+    /// The line fit.
+    pub line: LineFit,
+    /// Whether the line was found by the search down the columns (a steep line).
+    pub column_search: bool,
+    /// Frames searched.
+    pub frames: usize,
+    /// The shots by distance (empty without known distances).
+    pub shots: Vec<ShotReport>,
+    /// The range fit, when shots were given.
+    pub fit: Option<ShotFit>,
+    /// What fixed the sensor's free direction.
+    pub gauge: Option<Gauge>,
+    /// The model's standard deviation across the working range, `(range, sigma)` metres.
+    pub sigma_across: Vec<(f64, f64)>,
+    /// Notes and warnings (assumed values, extrapolation, disagreeing design values, frames
+    /// off the line).
+    pub notes: Vec<String>,
+}
+
+impl Fitted {
+    /// The calibrated range model.
+    pub fn model(&self) -> RangeModel {
+        self.calibration.model()
+    }
+}
+
+struct FrameRec {
+    name: String,
+    range_m: Option<f64>,
+    rows: Option<(f64, f64)>,
+    cols: Option<(f64, f64)>,
+    data: Option<Vec<u8>>,
+}
+
+/// Collects frames and their image-wide detections.
 pub struct Calibrator {
     det: SpotDetector,
-    points: Vec<(f64, f64)>,
-    known: Vec<(f64, Vec<f64>)>, // range -> spot positions (found with the fitted line)
     size: Option<(usize, usize)>,
-    frames: usize,
-    known_frames: Vec<(Vec<u8>, usize, usize, f64)>,
+    frames: Vec<FrameRec>,
 }
 
 impl Default for Calibrator {
@@ -29,97 +246,446 @@ impl Default for Calibrator {
     }
 }
 
+/// A list of names, shortened after a few.
+fn names(v: &[&str]) -> String {
+    let mut s = v.iter().take(6).copied().collect::<Vec<_>>().join(", ");
+    if v.len() > 6 {
+        s += &format!(" and {} more", v.len() - 6);
+    }
+    s
+}
+
 impl Calibrator {
     /// An empty calibrator.
     pub fn new() -> Self {
-        Calibrator {
-            det: SpotDetector::new(SpotConfig::default()),
-            points: Vec::new(),
-            known: Vec::new(),
-            size: None,
-            frames: 0,
-            known_frames: Vec::new(),
-        }
+        Calibrator { det: SpotDetector::new(SpotConfig::default()), size: None, frames: Vec::new() }
     }
 
     /// Add a frame, at a known range when given. Frames must all have one size.
-    pub fn add(&mut self, view: &GrayView, range_m: Option<f64>) -> Result<(), String> {
+    pub fn add(&mut self, view: &GrayView, range_m: Option<f64>) -> Result<(), CalibrationError> {
+        let name = format!("frame {}", self.frames.len());
+        self.add_named(view, range_m, &name)
+    }
+
+    /// Add a frame named `name` (in errors), at a known range when given.
+    pub fn add_named(
+        &mut self,
+        view: &GrayView,
+        range_m: Option<f64>,
+        name: &str,
+    ) -> Result<(), CalibrationError> {
         let s = (view.width(), view.height());
         match self.size {
             None => self.size = Some(s),
             Some(z) if z != s => {
-                return Err(format!("{}x{} frame, the others are {}x{}", s.0, s.1, z.0, z.1));
+                return Err(CalibrationError::FrameSize {
+                    name: name.to_string(),
+                    width: s.0,
+                    height: s.1,
+                    first_w: z.0,
+                    first_h: z.1,
+                });
             }
             _ => {}
         }
-        self.frames += 1;
-        if let Some(d) = self.det.detect_anywhere(view) {
-            self.points.push((d.x_px, d.y_px));
-        }
-        if let Some(r) = range_m {
+        let at = |d: vcane_core::spot::Detection| (d.x_px, d.y_px);
+        let rows = if s.0 <= vcane_core::spot::MAX_WIDTH {
+            self.det.detect_anywhere_along(view, false).map(at)
+        } else {
+            None
+        };
+        let cols = if s.1 <= vcane_core::spot::MAX_WIDTH {
+            self.det.detect_anywhere_along(view, true).map(at)
+        } else {
+            None
+        };
+        let data = range_m.map(|_| {
             let mut data = Vec::with_capacity(s.0 * s.1);
             for y in 0..s.1 {
                 data.extend_from_slice(view.row(y));
             }
-            self.known_frames.push((data, s.0, s.1, r));
-        }
+            data
+        });
+        self.frames.push(FrameRec { name: name.to_string(), range_m, rows, cols, data });
         Ok(())
     }
 
-    /// Fit: the line always; the range model when frames at known ranges were given (else the
-    /// nominal `sensor`).
+    /// Fit the line, and the range model when frames at known ranges were given (else the
+    /// design, which must then be given whole). `working_m` is the range the device will be
+    /// used over (the uncertainty is reported across it, with a warning when the shots do not
+    /// span it).
     pub fn finish(
-        mut self,
-        sensor: Sensor,
+        self,
+        design: DesignGiven,
         tol_px: f64,
-    ) -> Result<(Calibration, LineFit, Option<RangeFit>), String> {
-        let (w, h) = self.size.ok_or("no frames")?;
-        let cx = (w as f64 - 1.0) / 2.0;
-        let fit = fit_epipolar_line(&self.points, tol_px, cx).map_err(|e| {
-            format!("epipolar line from {} detections in {} frames: {e}", self.points.len(), self.frames)
-        })?;
-        let mut model = RangeModel::nominal(sensor);
-        let mut rfit = None;
-        if !self.known_frames.is_empty() {
-            for (data, fw, fh, r) in std::mem::take(&mut self.known_frames) {
-                let view = GrayView::packed(&data, fw, fh).map_err(|e| e.to_string())?;
-                self.det.reset();
-                if let Some(d) = self.det.detect(&view, &fit.line).detection {
-                    match self.known.iter_mut().find(|k| (k.0 - r).abs() < 1e-9) {
-                        Some(k) => k.1.push(d.spot_px),
-                        None => self.known.push((r, vec![d.spot_px])),
-                    }
+        working_m: (f64, f64),
+    ) -> Result<Fitted, CalibrationError> {
+        let (w, h) = self.size.ok_or(CalibrationError::NoFrames)?;
+        let centre = ((w as f64 - 1.0) / 2.0, (h as f64 - 1.0) / 2.0);
+        let mut notes = Vec::new();
+        // 1. The line: the search whose fit agrees with its own direction.
+        let rows: Vec<(f64, f64)> = self.frames.iter().filter_map(|f| f.rows).collect();
+        let cols: Vec<(f64, f64)> = self.frames.iter().filter_map(|f| f.cols).collect();
+        let fr = fit_epipolar_line(&rows, tol_px, centre);
+        let fc = fit_epipolar_line(&cols, tol_px, centre);
+        let (fit, column_search) = match (fr, fc) {
+            (Ok(a), _) if !a.line.is_steep() => (a, false),
+            (_, Ok(b)) if b.line.is_steep() => (b, true),
+            (Ok(a), Ok(b)) => {
+                if a.inliers >= b.inliers {
+                    (a, false)
+                } else {
+                    (b, true)
                 }
             }
-            let pts: Vec<(f64, f64)> = self
-                .known
-                .iter_mut()
-                .map(|(r, xs)| {
-                    xs.sort_by(f64::total_cmp);
-                    let q = xs.len() / 4;
-                    let mid = &xs[q..xs.len() - q];
-                    (mid.iter().sum::<f64>() / mid.len() as f64, *r)
-                })
-                .collect();
-            let f = fit_range_model(&pts, sensor)
-                .map_err(|e| format!("range model from {} distances: {e}", pts.len()))?;
-            model = f.model;
-            rfit = Some(f);
+            (Ok(a), Err(_)) => (a, false),
+            (Err(_), Ok(b)) => (b, true),
+            (Err(e), Err(_)) => {
+                return Err(CalibrationError::Line {
+                    rows: rows.len(),
+                    cols: cols.len(),
+                    frames: self.frames.len(),
+                    reason: e.to_string(),
+                });
+            }
+        };
+        let max_along = if fit.line.is_steep() { h } else { w };
+        if max_along > vcane_core::spot::MAX_WIDTH {
+            return Err(CalibrationError::TooLarge { width: w, height: h, max: vcane_core::spot::MAX_WIDTH });
         }
-        let cal = Calibration::new(
+        // Frames whose spot is off the line.
+        let mut off = Vec::new();
+        let mut found = 0;
+        for f in &self.frames {
+            if let Some(p) = if column_search { f.cols } else { f.rows } {
+                found += 1;
+                if fit.line.distance_px(p) > tol_px {
+                    off.push(f.name.as_str());
+                }
+            }
+        }
+        if 2 * fit.inliers < found {
+            return Err(CalibrationError::LineFlips { inliers: fit.inliers, found, names: names(&off) });
+        }
+        if !off.is_empty() {
+            notes.push(format!(
+                "{} of {found} frames have their brightest spot off the line (a highlight, or no return): {}",
+                off.len(),
+                names(&off)
+            ));
+        }
+        let mut line = fit.line;
+        // 2. The pixels along the line: given, or the line's chord across the frame.
+        let chord = line.chord_px(w, h).round().max(1.0) as u32;
+        let pixels = match design.pixels {
+            Some(n) => {
+                if (n as f64 - chord as f64).abs() > 0.02 * chord as f64 {
+                    notes.push(format!(
+                        "--pixels {n} given; the line crosses {chord} pixels of these {w}x{h} frames (cut \
+                         frames: the sensor is larger than the frame)"
+                    ));
+                }
+                n
+            }
+            None => chord,
+        };
+        // 3. The shots.
+        let mut by_range: Vec<(f64, Vec<(f64, &str)>, Vec<&str>)> = Vec::new();
+        let mut det = SpotDetector::new(SpotConfig::default());
+        for f in &self.frames {
+            let (Some(r), Some(data)) = (f.range_m, f.data.as_ref()) else { continue };
+            let view = GrayView::packed(data, w, h).expect("stored with its size");
+            det.reset();
+            let d = det.detect(&view, &line).detection;
+            let k = match by_range.iter().position(|k| (k.0 - r).abs() < 1e-9) {
+                Some(k) => k,
+                None => {
+                    by_range.push((r, Vec::new(), Vec::new()));
+                    by_range.len() - 1
+                }
+            };
+            match d {
+                Some(d) => by_range[k].1.push((d.spot_px, f.name.as_str())),
+                None => by_range[k].2.push(f.name.as_str()),
+            }
+        }
+        by_range.sort_by(|a, b| a.0.total_cmp(&b.0));
+        let all_names = |by: &[(f64, Vec<(f64, &str)>, Vec<&str>)]| -> String {
+            by.iter()
+                .map(|(r, a, b)| {
+                    let mut v: Vec<&str> = a.iter().map(|x| x.1).chain(b.iter().copied()).collect();
+                    v.sort();
+                    format!("{r:.3} m: {}", names(&v))
+                })
+                .collect::<Vec<_>>()
+                .join("; ")
+        };
+        let pitch = match design.pixel_pitch_m {
+            Some(p) => p,
+            None => {
+                if design.focal_m.is_some() {
+                    return Err(CalibrationError::Design(
+                        "--focal-mm needs --pixel-pitch-um (the focal length in pixels is their ratio)"
+                            .into(),
+                    ));
+                }
+                Sensor::PROTOTYPE.pixel_pitch_m
+            }
+        };
+        let divergence = design.divergence_rad.unwrap_or(Sensor::PROTOTYPE.divergence_rad);
+        if by_range.is_empty() {
+            // The design alone.
+            let missing = design.missing();
+            if !missing.is_empty() {
+                return Err(CalibrationError::Design(format!(
+                    "without --distances the range model is the design, and {} {} not given \
+                     (give them, or --distances with frames at three known distances, or \
+                     --prototype for the paper's values)",
+                    missing.join(", "),
+                    if missing.len() == 1 { "is" } else { "are" }
+                )));
+            }
+            let sensor = Sensor {
+                baseline_m: design.baseline_m.unwrap_or_default(),
+                vergence_rad: design.vergence_rad.unwrap_or_default(),
+                focal_m: design.focal_m.unwrap_or_default(),
+                pixel_pitch_m: pitch,
+                pixels,
+                divergence_rad: divergence,
+            };
+            sensor.validate().map_err(|e| CalibrationError::Design(format!("impossible sensor: {e}")))?;
+            if design.divergence_rad.is_none() {
+                notes.push("laser divergence not given: 2 mrad assumed (Eq 6 spot size only)".into());
+            }
+            if line.is_steep() || line.spot_px_at(line.along_origin() + 1.0) < 0.0 {
+                notes.push(
+                    "without known distances the line's sense is a guess (spot positions grow down \
+                     the image): give --distances to fix it"
+                        .into(),
+                );
+            }
+            let cal = Calibration::new(
+                ImageSize { width: w, height: h },
+                LineJson::from_line(&line, fit.inliers, fit.rms_px),
+                RangeModel::nominal(sensor),
+                false,
+                None,
+            );
+            return Ok(Fitted {
+                calibration: cal,
+                line: LineFit { line, ..fit },
+                column_search,
+                frames: self.frames.len(),
+                shots: Vec::new(),
+                fit: None,
+                gauge: None,
+                sigma_across: Vec::new(),
+                notes,
+            });
+        }
+        // A distance where most frames have no return: name them.
+        for (r, hit, miss) in &by_range {
+            if 2 * hit.len() < hit.len() + miss.len() || hit.is_empty() {
+                return Err(CalibrationError::SpotMissing {
+                    range_m: *r,
+                    missing: miss.len(),
+                    total: hit.len() + miss.len(),
+                    names: names(miss),
+                });
+            }
+        }
+        // Merge each distance: trimmed mean, standard error from the spread.
+        let mut assumed_sigma = false;
+        let mut shots: Vec<Shot> = by_range
+            .iter_mut()
+            .map(|(r, hit, _)| {
+                let mut xs: Vec<f64> = hit.iter().map(|x| x.0).collect();
+                xs.sort_by(f64::total_cmp);
+                let q = xs.len() / 4;
+                let mid = &xs[q..xs.len() - q];
+                let n = mid.len() as f64;
+                let mean = mid.iter().sum::<f64>() / n;
+                let sigma = if mid.len() >= 2 {
+                    let var = mid.iter().map(|x| (x - mean) * (x - mean)).sum::<f64>() / (n - 1.0);
+                    (var.sqrt() / n.sqrt()).max(0.05)
+                } else {
+                    assumed_sigma = true;
+                    0.3
+                };
+                Shot { range_m: *r, spot_px: mean, sigma_px: sigma }
+            })
+            .collect();
+        if assumed_sigma {
+            notes.push(
+                "a distance with a single frame: its spot error is taken as 0.3 px (more frames per \
+                 distance measure it)"
+                    .into(),
+            );
+        }
+        // Orient the line: far returns at smaller positions (as Eq 1 has them).
+        let (first, last) = (shots[0], shots[shots.len() - 1]);
+        if shots.len() >= 2 && last.spot_px > first.spot_px {
+            line = line.reversed();
+            for s in &mut shots {
+                s.spot_px = -s.spot_px;
+            }
+        }
+        let range_err = |reason: String| CalibrationError::Range {
+            shots: shots.len(),
+            names: all_names(&by_range),
+            reason,
+        };
+        // Two distances: the third parameter from a whole design.
+        let fixed = if shots.len() == 2 {
+            match (design.baseline_m, design.vergence_rad, design.focal_m) {
+                (Some(b), Some(v), Some(f)) => Some(f / v.cos() - b * v.tan()),
+                _ => {
+                    return Err(range_err(format!(
+                        "two distances fix two of Eq (1)'s three parameters: add a third distance, \
+                         or give {} for the third",
+                        design
+                            .missing()
+                            .into_iter()
+                            .filter(|m| *m != "--pixel-pitch-um")
+                            .collect::<Vec<_>>()
+                            .join(", ")
+                    )));
+                }
+            }
+        } else {
+            None
+        };
+        let sfit = fit_shots(&shots, fixed).map_err(|e| {
+            range_err(match e {
+                FitError::TooFewPoints { .. } | FitError::OneRange { .. } => {
+                    format!("{e} (one distance per shot set; measure two more)")
+                }
+                _ => e.to_string(),
+            })
+        })?;
+        let d = Design {
+            pixel_pitch_m: pitch,
+            pixels,
+            divergence_rad: divergence,
+            focal_m: design.focal_m,
+            baseline_m: design.baseline_m,
+            vergence_rad: design.vergence_rad,
+        };
+        let (model, gauge) = sensor_from_moebius(&sfit.moebius, &d).map_err(|e| range_err(e.to_string()))?;
+        model.sensor.validate().map_err(|e| {
+            range_err(format!(
+                "the fitted sensor ({pixels} pixels along the line) is impossible: {e}; check --pixels \
+                 (the sensor's pixels along the line, not the frame's if the frames were cut)"
+            ))
+        })?;
+        if design.pixel_pitch_m.is_none() {
+            notes.push(format!(
+                "pixel pitch not given: {:.2} um written as the sensor-plane unit (ranges do not depend \
+                 on it; the baseline, vergence and focal length below hold for it)",
+                pitch * 1e6
+            ));
+        }
+        if design.divergence_rad.is_none() {
+            notes.push("laser divergence not given: 2 mrad assumed (Eq 6 spot size only)".into());
+        }
+        // Given values the gauge did not use: compare them with what the shots imply.
+        let s = model.sensor;
+        for (given, fitted, name, unit, scale, tol) in [
+            (design.focal_m, s.focal_m, "--focal-mm", "mm", 1e3, 0.1),
+            (design.baseline_m, s.baseline_m, "--baseline-mm", "mm", 1e3, 0.1),
+            (design.vergence_rad, s.vergence_rad, "--vergence-deg", "deg", 180.0 / std::f64::consts::PI, 0.0),
+        ] {
+            let Some(g) = given else { continue };
+            let used = matches!(
+                (gauge, name),
+                (Gauge::Focal, "--focal-mm")
+                    | (Gauge::Baseline, "--baseline-mm")
+                    | (Gauge::Vergence, "--vergence-deg")
+            );
+            if used {
+                continue;
+            }
+            let off = if unit == "deg" {
+                (g - fitted).abs() > 1f64.to_radians()
+            } else {
+                (g - fitted).abs() > tol * g
+            };
+            notes.push(format!(
+                "{}{name} {:.3} given; with {} the shots imply {:.3} {unit}{}",
+                if off { "warning: " } else { "" },
+                g * scale,
+                match gauge {
+                    Gauge::Focal => "--focal-mm",
+                    Gauge::Baseline => "--baseline-mm",
+                    Gauge::Vergence => "--vergence-deg",
+                    Gauge::PrincipalPoint => "the principal point",
+                },
+                fitted * scale,
+                if off {
+                    " (the design and the shots disagree: a mislabelled shot, or a wrong value?)"
+                } else {
+                    ""
+                }
+            ));
+        }
+        let m = Moebius::of(&model);
+        let reports: Vec<ShotReport> = by_range
+            .iter()
+            .zip(&shots)
+            .map(|((r, hit, miss), s)| ShotReport {
+                range_m: *r,
+                frames: hit.len() + miss.len(),
+                found: hit.len(),
+                spot_px: s.spot_px,
+                sigma_px: s.sigma_px,
+                model_range_m: m.range_m(s.spot_px).unwrap_or(f64::NAN),
+                sigma_m: sfit.range_sigma_m(*r),
+            })
+            .collect();
+        // Across the working range: 8 log-spaced ranges.
+        let (a, b) = working_m;
+        let sigma_across: Vec<(f64, f64)> = (0..8)
+            .map(|i| {
+                let r = a * (b / a).powf(i as f64 / 7.0);
+                (r, sfit.range_sigma_m(r))
+            })
+            .collect();
+        let (lo, hi) = sfit.span_m;
+        if a < 0.95 * lo || b > 1.05 * hi {
+            let worst = sigma_across
+                .iter()
+                .copied()
+                .fold((1.0f64, 0.0f64), |w, x| if x.1 / x.0 > w.1 / w.0 { x } else { w });
+            notes.push(format!(
+                "warning: the shots span {lo:.2}-{hi:.2} m but the working range is {a:.2}-{b:.2} m: \
+                 outside the shots the model is extrapolated (predicted sigma {:.1} mm = {:.2} % at {:.2} m); \
+                 add shots near {:.2} m or set --working-range-m",
+                worst.1 * 1e3,
+                100.0 * worst.1 / worst.0,
+                worst.0,
+                if b > 1.05 * hi { b } else { a }
+            ));
+        }
+        let mut cal = Calibration::new(
             ImageSize { width: w, height: h },
-            LineJson {
-                cx,
-                y_at_cx: fit.line.y_at_cx,
-                slope: fit.line.slope,
-                inliers: fit.inliers,
-                rms_px: fit.rms_px,
-            },
+            LineJson::from_line(&line, fit.inliers, fit.rms_px),
             model,
-            rfit.is_some(),
-            rfit.map(|f| f.rms_px),
+            true,
+            Some(sfit.rms_px),
         );
-        Ok((cal, fit, rfit))
+        cal.range_model.shots_span_m = Some([lo, hi]);
+        cal.range_model.shots = Some(sfit.shots);
+        Ok(Fitted {
+            calibration: cal,
+            line: LineFit { line, ..fit },
+            column_search,
+            frames: self.frames.len(),
+            shots: reports,
+            fit: Some(sfit),
+            gauge: Some(gauge),
+            sigma_across,
+            notes,
+        })
     }
 }
 
@@ -143,7 +709,9 @@ pub fn simulated_device(seed: u64) -> Result<(vcane_sim::sequence::SequenceConfi
     let distances: Vec<f64> = (0..13).map(|i| 0.5 + 0.25 * i as f64).collect();
     render_walls(&cfg, &distances, 3, |f| {
         let view = GrayView::packed(f.image, w, h).map_err(|e| e.to_string())?;
-        cal.add(&view, f.true_range_m)
+        cal.add(&view, f.true_range_m).map_err(|e| e.to_string())
     })?;
-    Ok((cfg, cal.finish(Sensor::PROTOTYPE, 1.5)?))
+    let fitted =
+        cal.finish(DesignGiven::full(Sensor::PROTOTYPE), 1.5, (0.5, 3.5)).map_err(|e| e.to_string())?;
+    Ok((cfg, fitted))
 }

@@ -491,7 +491,8 @@ pub fn open(spec: &str, opts: &SourceOptions) -> Result<Box<dyn Source>, String>
         "sim-camera" => {
             // The whole device: a self-calibrated simulated camera, frames ranged one by one.
             let sc = vcane_sim::library::load(arg).map_err(|e| e.to_string())?;
-            let (cfg, (calib, _, _)) = crate::calibration::simulated_device(1)?;
+            let (cfg, fitted) = crate::calibration::simulated_device(1)?;
+            let calib = fitted.calibration;
             let profile = simulated_profile(&sc, 1, false)?;
             let timings = std::sync::Arc::new(std::sync::Mutex::new((Vec::new(), Vec::new())));
             Box::new(SimCamera::new(&sc, profile, &cfg, 15.0, &calib, Box::new(|| {}), timings))

@@ -300,6 +300,31 @@ impl DistractorField {
         line_y: impl Fn(f64) -> f64,
         spot_e_per_s: f64,
     ) -> Vec<Distractor> {
+        self.next_impl(width, height, false, line_y, spot_e_per_s)
+    }
+
+    /// [`DistractorField::next`] for a line at any angle: on-band distractors sit near `line`
+    /// (for a line within 45 deg of the rows, exactly as `next` with its row).
+    pub fn next_along(
+        &mut self,
+        width: usize,
+        height: usize,
+        line: &vcane_core::spot::EpipolarLine,
+        spot_e_per_s: f64,
+    ) -> Vec<Distractor> {
+        self.next_impl(width, height, line.is_steep(), |u| line.across_at(u), spot_e_per_s)
+    }
+
+    fn next_impl(
+        &mut self,
+        width: usize,
+        height: usize,
+        steep: bool,
+        line_y: impl Fn(f64) -> f64,
+        spot_e_per_s: f64,
+    ) -> Vec<Distractor> {
+        // Along the line's axis and across it (columns and rows, or rows and columns).
+        let (width, height) = if steep { (height, width) } else { (width, height) };
         for d in &mut self.live {
             d.1 = d.1.saturating_sub(1);
             d.0.x += d.2;
@@ -320,6 +345,7 @@ impl DistractorField {
                 0.8 + 2.5 * self.rng.random::<f64>()
             };
             let brightness = (self.rng.random::<f64>() * (15.0f64).ln()).exp() / 3.0; // 1/3 .. 5
+            let (x, y) = if steep { (y, x) } else { (x, y) };
             let d = Distractor { x, y, sigma_px, peak_e_per_s: spot_e_per_s.max(2e5) * brightness };
             let life = 1 + (self.rng.random::<f64>() * 5.0) as u32;
             let drift = (self.rng.random::<f64>() * 2.0 - 1.0) * 6.0;

@@ -45,15 +45,14 @@ pub struct SimFrame<'a> {
     pub true_range_m: Option<f64>,
 }
 
-/// The true epipolar line of a device (through its returns at 0.6 m and 3 m).
+/// The true epipolar line of a device (through its returns at 0.6 m and 3 m, spot positions
+/// growing towards near ranges), its origin at the principal point's column (row, for a steep
+/// line).
 pub fn true_line(dev: &Device) -> EpipolarLine {
-    let (cx, cy) = dev.principal_point();
+    let c = dev.principal_point();
     match (dev.spot_position(0.6), dev.spot_position(3.0)) {
-        (Some(a), Some(b)) => {
-            let slope = (b.1 - a.1) / (b.0 - a.0);
-            EpipolarLine { cx, y_at_cx: a.1 + slope * (cx - a.0), slope }
-        }
-        _ => EpipolarLine { cx, y_at_cx: cy, slope: 0.0 },
+        (Some(a), Some(b)) => EpipolarLine::through(a, b, c).reversed(),
+        _ => EpipolarLine::horizontal(dev.camera.width, c.1),
     }
 }
 
@@ -108,7 +107,7 @@ impl FrameRenderer {
             spot_speed_px_s: speed,
             ambient_e_per_s: self.cfg.ambient_e_per_s * (0.5 + reflectance),
             ambient_gradient: self.cfg.ambient_gradient,
-            distractors: self.field.next(w, h, |x| line.y_at(x), spot_e),
+            distractors: self.field.next_along(w, h, &line, spot_e),
             exposure,
             rows: self.cfg.rows,
         };
@@ -178,7 +177,7 @@ pub fn render_walls(
                 spot_speed_px_s: 0.0,
                 ambient_e_per_s: cfg.ambient_e_per_s,
                 ambient_gradient: cfg.ambient_gradient,
-                distractors: field.next(w, h, |x| line.y_at(x), spot_e),
+                distractors: field.next_along(w, h, &line, spot_e),
                 exposure,
                 rows: cfg.rows,
             };
