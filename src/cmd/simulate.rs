@@ -38,6 +38,20 @@ pub struct SimulateArgs {
     /// `vcane calibrate --distances`.
     #[arg(long)]
     calibration: bool,
+    /// Distances of the calibration set, metres (with --calibration).
+    #[arg(long, value_name = "LIST", default_value = "0.5,0.75,1,1.25,1.5,1.75,2,2.25,2.5,2.75,3,3.25,3.5")]
+    calibration_distances: String,
+    /// Frames at each calibration distance (with --calibration).
+    #[arg(long, default_value_t = 3, value_name = "N", value_parser = clap::value_parser!(u32).range(1..=100))]
+    frames_each: u32,
+    /// Turn the laser about the camera's axis, degrees: 0 puts it beside the camera (the
+    /// return moves along the rows: a horizontal epipolar line), 90 below it (the return moves
+    /// down the columns: a vertical line), anything else tilts the line.
+    #[arg(long, default_value_t = 0.0, value_name = "DEG", allow_hyphen_values = true)]
+    roll_deg: f64,
+    /// Camera frame size [default: the sensor's pixels wide, 768 rows].
+    #[arg(long, value_name = "WxH")]
+    frame_size: Option<String>,
 }
 
 pub fn run(a: SimulateArgs) -> Result<()> {
@@ -50,7 +64,22 @@ pub fn run(a: SimulateArgs) -> Result<()> {
     let profile = vcane_sim::simulate(&setup.scene, &setup.motion, &setup.sampling, &setup.noise)
         .map_err(anyhow::Error::msg)?;
     std::fs::create_dir_all(&a.out).with_context(|| format!("cannot create {}", a.out.display()))?;
-    let device = Device::misaligned(sensor, a.device_seed);
+    if !(a.roll_deg.is_finite() && a.roll_deg.abs() <= 360.0) {
+        bail!("--roll-deg {}: need a finite angle within +-360", a.roll_deg);
+    }
+    let mut device = Device::misaligned(sensor, a.device_seed);
+    device.roll_rad += a.roll_deg.to_radians();
+    if let Some(wh) = &a.frame_size {
+        let (w, h) = wh
+            .split_once('x')
+            .and_then(|(w, h)| Some((w.parse::<usize>().ok()?, h.parse::<usize>().ok()?)))
+            .filter(|&(w, h)| (1..=8192).contains(&w) && (1..=8192).contains(&h))
+            .with_context(|| {
+                format!("--frame-size {wh}: expected WIDTHxHEIGHT, each 1 to 8192, e.g. 640x480")
+            })?;
+        device.camera.width = w;
+        device.camera.height = h;
+    }
     let cfg = SequenceConfig {
         device,
         ambient_e_per_s: a.ambient,
@@ -61,10 +90,14 @@ pub fn run(a: SimulateArgs) -> Result<()> {
     };
     let (w, h) = (device.camera.width, device.camera.height);
     if a.calibration {
-        let distances: Vec<f64> = (0..13).map(|i| 0.5 + 0.25 * i as f64).collect();
+        let distances = crate::args::parse_list(&a.calibration_distances)
+            .map_err(|e| anyhow::anyhow!("--calibration-distances: {e}"))?;
+        if distances.is_empty() || distances.iter().any(|d| !(d.is_finite() && *d > 0.05 && *d < 100.0)) {
+            bail!("--calibration-distances {}: need distances from 0.05 to 100 m", a.calibration_distances);
+        }
         let mut csv = String::from("file,range_m\n");
         let mut n = 0;
-        vcane_sim::sequence::render_walls(&cfg, &distances, 3, |f| {
+        vcane_sim::sequence::render_walls(&cfg, &distances, a.frames_each as usize, |f| {
             let file = format!("frame{:06}.pgm", f.index);
             write_pgm(&a.out.join(&file), &Frame { width: w, height: h, data: f.image.to_vec() })
                 .map_err(|e| format!("cannot write {}: {e}", a.out.join(&file).display()))?;

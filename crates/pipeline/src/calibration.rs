@@ -135,7 +135,7 @@ pub enum CalibrationError {
         /// Why the fit failed.
         reason: String,
     },
-    /// The spot is off the line in most frames: it does not stay on one line.
+    /// The spot is off the line in more than a third of the frames: it does not stay on one line.
     #[error(
         "the spot stays on one line in only {inliers} of {found} frames where it was found (off \
          the line: {names}): the line is not fixed (the laser or camera moved between frames?)"
@@ -294,8 +294,13 @@ impl Calibrator {
         } else {
             None
         };
+        // The column search's column is the winning pixel's: locate it to sub-pixel precision
+        // across the line too (a steep line is often short: 60 px of travel, where a whole-pixel
+        // column would tilt it by half a degree).
         let cols = if s.1 <= vcane_core::spot::MAX_WIDTH {
-            self.det.detect_anywhere_along(view, true).map(at)
+            self.det
+                .detect_anywhere_along(view, true)
+                .map(|d| (across_centroid(view, d.x_px, d.y_px), d.y_px))
         } else {
             None
         };
@@ -364,7 +369,7 @@ impl Calibrator {
                 }
             }
         }
-        if 2 * fit.inliers < found {
+        if 3 * fit.inliers < 2 * found {
             return Err(CalibrationError::LineFlips { inliers: fit.inliers, found, names: names(&off) });
         }
         if !off.is_empty() {
@@ -557,8 +562,8 @@ impl Calibrator {
         };
         let sfit = fit_shots(&shots, fixed).map_err(|e| {
             range_err(match e {
-                FitError::TooFewPoints { .. } | FitError::OneRange { .. } => {
-                    format!("{e} (one distance per shot set; measure two more)")
+                FitError::TooFewPoints { got, .. } => {
+                    format!("{got} distances, need at least three (the three parameters of Eq 1)")
                 }
                 _ => e.to_string(),
             })
@@ -663,7 +668,7 @@ impl Calibrator {
                 worst.1 * 1e3,
                 100.0 * worst.1 / worst.0,
                 worst.0,
-                if b > 1.05 * hi { b } else { a }
+                worst.0
             ));
         }
         let mut cal = Calibration::new(
@@ -687,6 +692,32 @@ impl Calibrator {
             notes,
         })
     }
+}
+
+/// Sub-pixel column of a spot found at column `x` (whole) and row `y`: the intensity centroid of
+/// its five rows' sums over nine columns, above their lowest.
+fn across_centroid(view: &GrayView, x: f64, y: f64) -> f64 {
+    let (w, h) = (view.width() as i64, view.height() as i64);
+    let (xc, yc) = (x.round() as i64, y.round() as i64);
+    let mut cols = Vec::with_capacity(9);
+    for c in (xc - 4..=xc + 4).filter(|c| (0..w).contains(c)) {
+        let s: f64 = (yc - 2..=yc + 2)
+            .filter(|r| (0..h).contains(r))
+            .map(|r| view.get(c as usize, r as usize) as f64)
+            .sum();
+        cols.push((c as f64, s));
+    }
+    let bg = cols.iter().map(|v| v.1).fold(f64::INFINITY, f64::min);
+    let peak = cols.iter().map(|v| v.1).fold(f64::NEG_INFINITY, f64::max);
+    let (mut sw, mut swx) = (0.0, 0.0);
+    for &(c, s) in &cols {
+        let v = s - bg;
+        if v > 0.1 * (peak - bg) {
+            sw += v;
+            swx += v * c;
+        }
+    }
+    if sw > 0.0 { swx / sw } else { x }
 }
 
 /// A simulated device, built with a small misalignment, that has calibrated itself on a wall at
@@ -714,4 +745,173 @@ pub fn simulated_device(seed: u64) -> Result<(vcane_sim::sequence::SequenceConfi
     let fitted =
         cal.finish(DesignGiven::full(Sensor::PROTOTYPE), 1.5, (0.5, 3.5)).map_err(|e| e.to_string())?;
     Ok((cfg, fitted))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use vcane_sim::camera::Device;
+    use vcane_sim::sequence::{SequenceConfig, render_walls, true_line};
+
+    /// A small webcam design (28 mm baseline, 3 deg, 3.6 mm lens, 3 um pixels, 480 along the line).
+    const WEBCAM: Sensor = Sensor {
+        baseline_m: 0.028,
+        vergence_rad: 3.0 * std::f64::consts::PI / 180.0,
+        focal_m: 0.0036,
+        pixel_pitch_m: 3e-6,
+        pixels: 480,
+        divergence_rad: 0.002,
+    };
+
+    fn device(roll_deg: f64, w: usize, h: usize) -> SequenceConfig {
+        let mut device = Device::misaligned(WEBCAM, 7);
+        device.roll_rad += roll_deg.to_radians();
+        device.camera.width = w;
+        device.camera.height = h;
+        SequenceConfig {
+            device,
+            ambient_e_per_s: 1e5,
+            ambient_gradient: 0.3,
+            distractor_rate: 0.02,
+            seed: 3,
+            rows: None,
+        }
+    }
+
+    fn walls(cfg: &SequenceConfig, d: &[f64], each: usize) -> Vec<(Vec<u8>, f64)> {
+        let mut out = Vec::new();
+        render_walls(cfg, d, each, |f| {
+            out.push((f.image.to_vec(), f.true_range_m.unwrap()));
+            Ok(())
+        })
+        .unwrap();
+        out
+    }
+
+    fn calibrate(cfg: &SequenceConfig, design: DesignGiven) -> Result<Fitted, CalibrationError> {
+        let (w, h) = (cfg.device.camera.width, cfg.device.camera.height);
+        let mut cal = Calibrator::new();
+        for (i, (img, r)) in walls(cfg, &[0.3, 0.5, 0.7], 4).iter().enumerate() {
+            cal.add_named(&GrayView::packed(img, w, h).unwrap(), Some(*r), &format!("f{i}.pgm"))?;
+        }
+        cal.finish(design, 1.5, (0.2, 0.8))
+    }
+
+    /// Vertical (the laser below the camera, 21-pixel strips) and tilted lines, three
+    /// distances: the line within 0.5 deg of the truth, every held-out frame from 0.2 to 0.8 m
+    /// within 2 % (measured: 0.6 %).
+    #[test]
+    fn vertical_and_tilted_lines_from_three_distances() {
+        for (roll, w, h, design) in [
+            (90.0, 21, 480, DesignGiven { pixels: Some(480), baseline_m: Some(0.028), ..Default::default() }),
+            (30.0, 640, 480, DesignGiven::default()),
+            (
+                -60.0,
+                480,
+                640,
+                DesignGiven { focal_m: Some(0.0036), pixel_pitch_m: Some(3e-6), ..Default::default() },
+            ),
+        ] {
+            let cfg = device(roll, w, h);
+            let fit = calibrate(&cfg, design).unwrap_or_else(|e| panic!("{roll}: {e}"));
+            let truth = true_line(&cfg.device);
+            let (a, t) = (fit.line.line.angle_rad().to_degrees(), truth.angle_rad().to_degrees());
+            let e = ((a - t) % 360.0 + 540.0) % 360.0 - 180.0;
+            assert!(e.abs() < 0.5, "{roll}: line at {a} deg, true {t}");
+            assert_eq!(fit.line.line.is_steep(), roll.abs() > 45.0, "{roll}");
+            let model = fit.model();
+            let sf = fit.fit.unwrap();
+            assert_eq!((sf.shots, sf.params), (3, 3));
+            // The uncertainty is reported and grows outside the shots.
+            assert!(fit.sigma_across.len() == 8 && fit.sigma_across[7].1 > fit.shots[2].sigma_m);
+            assert!(fit.notes.iter().any(|n| n.contains("extrapolated")), "{:?}", fit.notes);
+            // Held-out frames, another noise seed, ranged as `vcane range` does.
+            let test = SequenceConfig { seed: 11, ..cfg.clone() };
+            let mut ranger = vcane_core::ranging::Ranger::new(
+                SpotConfig::default(),
+                fit.calibration.line(),
+                model,
+                vcane_core::ranging::RangeWindow { min_m: 0.15, max_m: 10.0 },
+                vcane_core::exposure::Exposure { integration_s: 5e-3, gain: 1.0 },
+            );
+            let mut worst = 0.0f64;
+            for (img, r) in walls(&test, &[0.2, 0.25, 0.4, 0.6, 0.8], 3) {
+                let got = ranger.process(&GrayView::packed(&img, w, h).unwrap()).range_m;
+                let got = got.unwrap_or_else(|| panic!("{roll}: no return at {r}"));
+                worst = worst.max((got - r).abs() / r);
+            }
+            eprintln!("roll {roll}: line at {a:.3} deg (true {t:.3}); worst held-out error {:.2} %", 100.0 * worst);
+            assert!(worst < 0.02, "{roll}: worst held-out error {:.2} %", 100.0 * worst);
+        }
+    }
+
+    #[test]
+    fn bad_shots_are_named() {
+        let cfg = device(90.0, 21, 480);
+        let (w, h) = (21, 480);
+        let frames = walls(&cfg, &[0.3, 0.5, 0.7], 2);
+        let run = |pick: &dyn Fn(usize, f64) -> Option<(Vec<u8>, f64)>, design: DesignGiven| {
+            let mut cal = Calibrator::new();
+            for (i, (img, r)) in frames.iter().enumerate() {
+                if let Some((img, r)) = pick(i, *r).or(Some((img.clone(), *r))).filter(|_| true) {
+                    cal.add_named(&GrayView::packed(&img, w, h).unwrap(), Some(r), &format!("f{i}.pgm"))
+                        .unwrap();
+                }
+            }
+            match cal.finish(design, 1.5, (0.2, 0.8)) {
+                Ok(f) => format!("no error: {:?} {:?}", f.shots, f.notes),
+                Err(e) => e.to_string(),
+            }
+        };
+        let none = DesignGiven::default();
+        // All labelled at one distance.
+        let e = run(&|i, _| Some((frames[i].0.clone(), 0.5)), none);
+        assert!(
+            e.contains("every shot is at 0.500 m") && e.contains("f0.pgm") && e.contains("f5.pgm"),
+            "{e}"
+        );
+        // Two distances without the design's third parameter.
+        let e = run(&|i, r| Some((frames[i].0.clone(), if r > 0.6 { 0.5 } else { r })), none);
+        assert!(e.contains("two distances") && e.contains("--baseline-mm"), "{e}");
+        // No spot in most frames at one distance (the laser off: a blank frame).
+        let blank = vec![frames[0].0[0]; w * h];
+        let e = run(&|i, r| (r > 0.6).then(|| (blank.clone(), r)).or(Some((frames[i].0.clone(), r))), none);
+        assert!(e.contains("0.700 m") && e.contains("f4.pgm") && e.contains("f5.pgm"), "{e}");
+        // Mislabelled: the spot turns back.
+        let e = run(&|i, r| Some((frames[i].0.clone(), if (r - 0.5).abs() < 0.01 { 0.9 } else { r })), none);
+        assert!(e.contains("turns back") && e.contains("f2.pgm"), "{e}");
+        // The line flips: in square frames, half of them from the device with its laser turned
+        // beside the camera.
+        let (sq, other) = (
+            walls(&device(90.0, 480, 480), &[0.3, 0.5, 0.7], 2),
+            walls(&device(0.0, 480, 480), &[0.3, 0.5, 0.7], 2),
+        );
+        let mut cal = Calibrator::new();
+        for i in 0..6 {
+            let img = if i % 2 == 1 { &other[i].0 } else { &sq[i].0 };
+            cal.add_named(&GrayView::packed(img, 480, 480).unwrap(), Some(sq[i].1), &format!("s{i}.pgm"))
+                .unwrap();
+        }
+        let e = cal.finish(none, 1.5, (0.2, 0.8)).unwrap_err().to_string();
+        assert!(e.contains("stays on one line in only 3 of 6 frames"), "{e}");
+        assert!(
+            ["s1.pgm", "s3.pgm", "s5.pgm"].iter().all(|n| e.contains(n))
+                || ["s0.pgm", "s2.pgm", "s4.pgm"].iter().all(|n| e.contains(n)),
+            "{e}"
+        );
+        // Only some design options without shots: the missing ones named.
+        let mut cal = Calibrator::new();
+        cal.add_named(&GrayView::packed(&frames[0].0, w, h).unwrap(), None, "a.pgm").unwrap();
+        cal.add_named(&GrayView::packed(&frames[3].0, w, h).unwrap(), None, "b.pgm").unwrap();
+        cal.add_named(&GrayView::packed(&frames[5].0, w, h).unwrap(), None, "c.pgm").unwrap();
+        let e = cal
+            .finish(
+                DesignGiven { pixels: Some(480), baseline_m: Some(0.028), ..Default::default() },
+                1.5,
+                (0.2, 0.8),
+            )
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("--vergence-deg, --focal-mm, --pixel-pitch-um are not given"), "{e}");
+    }
 }
