@@ -840,7 +840,10 @@ mod tests {
                 let got = got.unwrap_or_else(|| panic!("{roll}: no return at {r}"));
                 worst = worst.max((got - r).abs() / r);
             }
-            eprintln!("roll {roll}: line at {a:.3} deg (true {t:.3}); worst held-out error {:.2} %", 100.0 * worst);
+            eprintln!(
+                "roll {roll}: line at {a:.3} deg (true {t:.3}); worst held-out error {:.2} %",
+                100.0 * worst
+            );
             assert!(worst < 0.02, "{roll}: worst held-out error {:.2} %", 100.0 * worst);
         }
     }
