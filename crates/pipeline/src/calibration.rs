@@ -246,6 +246,10 @@ impl Default for Calibrator {
     }
 }
 
+/// The frames at one distance: the range, the spot positions found (with their frames' names),
+/// the frames without a return.
+type ByRange<'a> = (f64, Vec<(f64, &'a str)>, Vec<&'a str>);
+
 /// A list of names, shortened after a few.
 fn names(v: &[&str]) -> String {
     let mut s = v.iter().take(6).copied().collect::<Vec<_>>().join(", ");
@@ -395,7 +399,7 @@ impl Calibrator {
             None => chord,
         };
         // 3. The shots.
-        let mut by_range: Vec<(f64, Vec<(f64, &str)>, Vec<&str>)> = Vec::new();
+        let mut by_range: Vec<ByRange> = Vec::new();
         let mut det = SpotDetector::new(SpotConfig::default());
         for f in &self.frames {
             let (Some(r), Some(data)) = (f.range_m, f.data.as_ref()) else { continue };
@@ -415,7 +419,7 @@ impl Calibrator {
             }
         }
         by_range.sort_by(|a, b| a.0.total_cmp(&b.0));
-        let all_names = |by: &[(f64, Vec<(f64, &str)>, Vec<&str>)]| -> String {
+        let all_names = |by: &[ByRange]| -> String {
             by.iter()
                 .map(|(r, a, b)| {
                     let mut v: Vec<&str> = a.iter().map(|x| x.1).chain(b.iter().copied()).collect();

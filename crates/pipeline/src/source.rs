@@ -155,6 +155,8 @@ pub struct FramesSource {
     bad: usize,
     keep_going: bool,
     noise: DefaultNoise,
+    /// The exposure light compensation asked for after the last frame.
+    exposure: Exposure,
 }
 
 impl FramesSource {
@@ -209,6 +211,7 @@ impl FramesSource {
             bad: 0,
             keep_going,
             noise: DefaultNoise::camera(calib.model().sensor, "the calibration's sensor"),
+            exposure: Exposure { integration_s: 5e-3, gain: 1.0 },
         }
     }
 }
@@ -231,6 +234,7 @@ impl Source for FramesSource {
             Ok(f) => match GrayView::packed(&f.data, w, h) {
                 Ok(view) => {
                     let r = self.ranger.process(&view);
+                    self.exposure = r.next_exposure;
                     Step::Sample(RangeSample { range_m: r.range_m, ..RangeSample::no_return(t_s) })
                 }
                 Err(e) => Step::Error(format!("{name}: {e}")),
@@ -248,7 +252,17 @@ impl Source for FramesSource {
         false
     }
     fn report(&self) -> String {
-        format!("{} frames, {} bad", self.index, self.bad)
+        // Frames from a folder or a pipe cannot take the exposure back: say what light
+        // compensation (N1/N2, paper 2.2.3) asked for, for the camera's own controls.
+        format!(
+            "{} frames, {} bad; light compensation's last request: integration {:.2} ms, gain {:.2} \
+             (not applied to frames from a file or a pipe: set the camera's exposure and gain, e.g. \
+             v4l2-ctl -c exposure_time_absolute=..,gain=..)",
+            self.index,
+            self.bad,
+            self.exposure.integration_s * 1e3,
+            self.exposure.gain
+        )
     }
     fn default_noise(&self) -> Option<DefaultNoise> {
         Some(self.noise.clone())
