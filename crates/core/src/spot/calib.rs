@@ -505,20 +505,25 @@ pub fn fit_shots(shots: &[Shot], fixed_d_inf_m: Option<f64>) -> Result<ShotFit, 
         return Err(FitError::TooFewPoints { got: n, need });
     }
     // The spot must move one way: positions in range order decrease (the caller orients the
-    // line so that far returns sit at smaller positions).
-    let mut order = [0usize; 64];
-    let n = n.min(order.len());
-    for (i, o) in order.iter_mut().enumerate().take(n) {
-        *o = i;
-    }
-    order[..n].sort_unstable_by(|&a, &b| shots[a].range_m.total_cmp(&shots[b].range_m));
-    for w in order[..n].windows(2) {
-        let (a, b) = (shots[w[0]], shots[w[1]]);
-        if !(b.spot_px < a.spot_px) {
-            return Err(FitError::NotMonotonic { near_m: a.range_m, far_m: b.range_m });
+    // line so that far returns sit at smaller positions). Of the pairs out of order, the one
+    // whose ranges are closest is named.
+    let mut worst: Option<(f64, f64)> = None;
+    for a in shots {
+        for b in shots {
+            if b.range_m > a.range_m && !(b.spot_px < a.spot_px) {
+                let closer = worst.is_none_or(|(n, f)| b.range_m - a.range_m < f - n);
+                if closer {
+                    worst = Some((a.range_m, b.range_m));
+                }
+            }
         }
     }
-    let shots = &shots[..n];
+    if let Some((near_m, far_m)) = worst {
+        return Err(FitError::NotMonotonic { near_m, far_m });
+    }
+    if shots.iter().any(|s| !(s.sigma_px > 0.0 && s.sigma_px.is_finite() && s.spot_px.is_finite())) {
+        return Err(FitError::Degenerate);
+    }
     // Linear start: (D - d_inf)(u - u_inf) = k, i.e. D u = u_inf D + d_inf u + (k - d_inf u_inf).
     let mut m = match fixed_d_inf_m {
         None => {
