@@ -75,6 +75,47 @@ impl SensorArgs {
         }
     }
 
+    /// The options not given, by name.
+    pub fn absent(&self) -> Vec<&'static str> {
+        [
+            (self.baseline_mm.is_none(), "--baseline-mm"),
+            (self.vergence_deg.is_none(), "--vergence-deg"),
+            (self.focal_mm.is_none(), "--focal-mm"),
+            (self.pixel_pitch_um.is_none(), "--pixel-pitch-um"),
+            (self.pixels.is_none(), "--pixels"),
+            (self.divergence_mrad.is_none(), "--divergence-mrad"),
+        ]
+        .into_iter()
+        .filter_map(|(a, n)| a.then_some(n))
+        .collect()
+    }
+
+    /// [`SensorArgs::sensor`], validated: when only some options were given, the error (or, for
+    /// a valid mix, a note on standard error) names the ones that took the prototype's values,
+    /// so that a different device never gets them silently.
+    pub fn checked(&self, what: &str) -> Result<Sensor> {
+        let s = self.sensor();
+        let absent = self.absent();
+        let partial = !absent.is_empty() && absent.len() < 6;
+        if let Err(e) = s.validate() {
+            if partial {
+                bail!(
+                    "{what}: impossible sensor: {e}; {} not given and took the paper's prototype's \
+                     values: give them for this device",
+                    absent.join(", ")
+                );
+            }
+            bail!("{what}: impossible sensor: {e}");
+        }
+        if partial {
+            eprintln!(
+                "note: {what}: {} not given: the paper's prototype's values are used",
+                absent.join(", ")
+            );
+        }
+        Ok(s)
+    }
+
     /// The sensor, with the prototype's values where options are absent (not validated).
     pub fn sensor(&self) -> Sensor {
         let p = Sensor::PROTOTYPE;

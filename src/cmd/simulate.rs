@@ -59,8 +59,7 @@ pub fn run(a: SimulateArgs) -> Result<()> {
         bail!("--ambient must be >= 0 and --distractors within 0..=1");
     }
     let setup = a.sim.setup()?;
-    let sensor = a.sim.sensor.sensor();
-    sensor.validate().map_err(|e| anyhow::anyhow!("impossible sensor: {e}"))?;
+    let sensor = a.sim.sensor.checked("the simulated device")?;
     let profile = vcane_sim::simulate(&setup.scene, &setup.motion, &setup.sampling, &setup.noise)
         .map_err(anyhow::Error::msg)?;
     std::fs::create_dir_all(&a.out).with_context(|| format!("cannot create {}", a.out.display()))?;

@@ -33,7 +33,7 @@ fn frame() -> Vec<u8> {
 fn bench(c: &mut Criterion) {
     let img = frame();
     let view = GrayView::packed(&img, W, H).unwrap();
-    let line = EpipolarLine { cx: 511.5, y_at_cx: 383.6, slope: 0.004 };
+    let line = EpipolarLine::from_slope(511.5, 383.6, 0.004);
     let mut det = SpotDetector::new(SpotConfig::default());
     assert!(det.detect(&view, &line).detection.is_some());
     let mut g = c.benchmark_group("spot 1024x768");
@@ -42,6 +42,22 @@ fn bench(c: &mut Criterion) {
         b.iter(|| brightest_pixel(black_box(&view), &line, 10, 12.0))
     });
     g.bench_function("image-wide search (calibration)", |b| b.iter(|| det.detect_anywhere(black_box(&view))));
+    g.finish();
+    // The same frame turned by 90 deg: a vertical line, walked row by row.
+    let mut t = vec![0u8; W * H];
+    for y in 0..H {
+        for x in 0..W {
+            t[x * H + y] = img[y * W + x];
+        }
+    }
+    let tview = GrayView::packed(&t, H, W).unwrap();
+    let vline = EpipolarLine::new((383.6, 511.5), core::f64::consts::FRAC_PI_2 - 0.004);
+    assert!(det.detect(&tview, &vline).detection.is_some());
+    let mut g = c.benchmark_group("spot 768x1024, vertical line");
+    g.bench_function("matched filters, known line", |b| b.iter(|| det.detect(black_box(&tview), &vline)));
+    g.bench_function("image-wide search down the columns (calibration)", |b| {
+        b.iter(|| det.detect_anywhere_along(black_box(&tview), true))
+    });
     g.finish();
 }
 

@@ -46,7 +46,7 @@ fn closed_loop(start: Exposure, ambient: impl Fn(usize) -> f64, n: usize) -> Vec
     let mut det = SpotDetector::new(SpotConfig::default());
     let lim = ExposureLimits::default();
     let mut e = start;
-    let yl = line.y_at(line.cx).round() as usize;
+    let yl = line.origin().1.round() as usize;
     let mut out = Vec::new();
     for k in 0..n {
         let spec = FrameSpec {
