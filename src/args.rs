@@ -63,6 +63,59 @@ pub struct SensorArgs {
 }
 
 impl SensorArgs {
+    /// The options as given, nothing filled in (for calibration, which derives the rest).
+    pub fn given(&self) -> vcane_pipeline::calibration::DesignGiven {
+        vcane_pipeline::calibration::DesignGiven {
+            baseline_m: self.baseline_mm.map(|v| v * 1e-3),
+            vergence_rad: self.vergence_deg.map(f64::to_radians),
+            focal_m: self.focal_mm.map(|v| v * 1e-3),
+            pixel_pitch_m: self.pixel_pitch_um.map(|v| v * 1e-6),
+            pixels: self.pixels,
+            divergence_rad: self.divergence_mrad.map(|v| v * 1e-3),
+        }
+    }
+
+    /// The options not given, by name.
+    pub fn absent(&self) -> Vec<&'static str> {
+        [
+            (self.baseline_mm.is_none(), "--baseline-mm"),
+            (self.vergence_deg.is_none(), "--vergence-deg"),
+            (self.focal_mm.is_none(), "--focal-mm"),
+            (self.pixel_pitch_um.is_none(), "--pixel-pitch-um"),
+            (self.pixels.is_none(), "--pixels"),
+            (self.divergence_mrad.is_none(), "--divergence-mrad"),
+        ]
+        .into_iter()
+        .filter_map(|(a, n)| a.then_some(n))
+        .collect()
+    }
+
+    /// [`SensorArgs::sensor`], validated: when only some options were given, the error (or, for
+    /// a valid mix, a note on standard error) names the ones that took the prototype's values,
+    /// so that a different device never gets them silently.
+    pub fn checked(&self, what: &str) -> Result<Sensor> {
+        let s = self.sensor();
+        let absent = self.absent();
+        let partial = !absent.is_empty() && absent.len() < 6;
+        if let Err(e) = s.validate() {
+            if partial {
+                bail!(
+                    "{what}: impossible sensor: {e}; {} not given and took the paper's prototype's \
+                     values: give them for this device",
+                    absent.join(", ")
+                );
+            }
+            bail!("{what}: impossible sensor: {e}");
+        }
+        if partial {
+            eprintln!(
+                "note: {what}: {} not given: the paper's prototype's values are used",
+                absent.join(", ")
+            );
+        }
+        Ok(s)
+    }
+
     /// The sensor, with the prototype's values where options are absent (not validated).
     pub fn sensor(&self) -> Sensor {
         let p = Sensor::PROTOTYPE;

@@ -174,6 +174,8 @@ pub struct FramesSource {
     bad: usize,
     keep_going: bool,
     noise: DefaultNoise,
+    /// The exposure light compensation asked for after the last frame.
+    exposure: Exposure,
 }
 
 impl FramesSource {
@@ -261,6 +263,7 @@ impl FramesSource {
             bad: 0,
             keep_going,
             noise: DefaultNoise::camera(calib.model().sensor, "the calibration's sensor"),
+            exposure: Exposure { integration_s: 5e-3, gain: 1.0 },
         }
     }
 }
@@ -291,6 +294,7 @@ impl Source for FramesSource {
             Ok(f) => match GrayView::packed(&f.data, w, h) {
                 Ok(view) => {
                     let r = self.ranger.process(&view);
+                    self.exposure = r.next_exposure;
                     Step::Sample(RangeSample { range_m: r.range_m, ..RangeSample::no_return(t_s) })
                 }
                 Err(e) => Step::Error(format!("{name}: {e}")),
@@ -318,7 +322,17 @@ impl Source for FramesSource {
             .pipe
             .as_ref()
             .map_or(String::new(), |p| format!(", {:.2} s of stalls kept as gaps", p.stalled_s));
-        format!("{} frames, {} bad{gaps}", self.index, self.bad)
+        // Frames from a folder or a pipe cannot take the exposure back: say what light
+        // compensation (N1/N2, paper 2.2.3) asked for, for the camera's own controls.
+        format!(
+            "{} frames, {} bad{gaps}; light compensation's last request: integration {:.2} ms, gain {:.2} \
+             (not applied to frames from a file or a pipe: set the camera's exposure and gain, e.g. \
+             v4l2-ctl -c exposure_time_absolute=..,gain=..)",
+            self.index,
+            self.bad,
+            self.exposure.integration_s * 1e3,
+            self.exposure.gain
+        )
     }
     fn default_noise(&self) -> Option<DefaultNoise> {
         Some(self.noise.clone())
@@ -568,7 +582,8 @@ pub fn open(spec: &str, opts: &SourceOptions) -> Result<Box<dyn Source>, String>
         "sim-camera" => {
             // The whole device: a self-calibrated simulated camera, frames ranged one by one.
             let sc = vcane_sim::library::load(arg).map_err(|e| e.to_string())?;
-            let (cfg, (calib, _, _)) = crate::calibration::simulated_device(1)?;
+            let (cfg, fitted) = crate::calibration::simulated_device(1)?;
+            let calib = fitted.calibration;
             let profile = simulated_profile(&sc, 1, false)?;
             let timings = std::sync::Arc::new(std::sync::Mutex::new((Vec::new(), Vec::new())));
             Box::new(SimCamera::new(&sc, profile, &cfg, 15.0, &calib, Box::new(|| {}), timings))
