@@ -239,3 +239,31 @@ fn a_raw_frame_pipe_that_stalls_is_a_fault_then_recovers_and_keeps_the_gap() {
     assert!(!o.status.success());
     assert!(err(&o).contains("sensor fault"), "{}", err(&o));
 }
+
+#[test]
+fn the_session_records_the_exposure_light_compensation_asks_for_and_still_replays() {
+    let dir = tempfile::tempdir().unwrap();
+    let (calib, piv) = setup(dir.path());
+    let rec = dir.path().join("s.jsonl");
+    let src = format!("frames:{}", p(&piv));
+    let o = vcane(&["run", "--source", &src, "--calib", p(&calib), "--cue", "none", "--record", p(&rec)]);
+    assert!(o.status.success(), "{}", err(&o));
+    let text = std::fs::read_to_string(&rec).unwrap();
+    let exposures: Vec<serde_json::Value> = text
+        .lines()
+        .map(|l| serde_json::from_str::<serde_json::Value>(l).unwrap())
+        .filter(|r| r["rec"] == "exposure")
+        .collect();
+    assert!(!exposures.is_empty(), "an exposure record: {text}");
+    for e in &exposures {
+        let (t, g) = (e["integration_s"].as_f64().unwrap(), e["gain"].as_f64().unwrap());
+        assert!(t > 0.0 && t < 1.0 && g >= 1.0, "{e}");
+        assert_eq!(e["applied"], false, "frames from a folder cannot take it: a request");
+    }
+    let o = vcane(&["replay", p(&rec)]);
+    assert!(
+        o.status.success() && String::from_utf8_lossy(&o.stdout).contains("reproduced exactly"),
+        "{}",
+        err(&o)
+    );
+}

@@ -99,6 +99,19 @@ pub enum Record {
         /// `jump_nearer`, `jump_farther`, `crease`, `no_return` or `fault`.
         event: String,
     },
+    /// The camera's exposure from this time on, as light compensation (paper 2.2.3) set it: for
+    /// a simulated camera the exposure its frames are taken with; for frames from a folder or a
+    /// pipe the request to give the camera's own controls (the frames cannot take it back).
+    Exposure {
+        /// Time, seconds.
+        t_s: f64,
+        /// Integration time, seconds.
+        integration_s: f64,
+        /// Gain.
+        gain: f64,
+        /// Whether the frames were taken with it (`false`: a request the device cannot apply).
+        applied: bool,
+    },
     /// The run ended normally.
     End {
         /// Time, seconds.

@@ -190,6 +190,7 @@ enum Item {
     Sample(RangeSample),
     PitchFault(f64, String),
     PitchRecovered(f64),
+    Exposure { t_s: f64, exposure: vcane_core::exposure::Exposure, applied: bool },
 }
 
 /// The queue's contents: items with their arrival, whether the source is done, and how many
@@ -542,6 +543,9 @@ pub fn run(
                     Step::Sample(s) => q.push(Item::Sample(s), drop_oldest),
                     Step::PitchFault { t_s, message } => q.push(Item::PitchFault(t_s, message), drop_oldest),
                     Step::PitchRecovered { t_s } => q.push(Item::PitchRecovered(t_s), drop_oldest),
+                    Step::Exposure { t_s, exposure, applied } => {
+                        q.push(Item::Exposure { t_s, exposure, applied }, drop_oldest)
+                    }
                     Step::Idle => {}
                     Step::Warning(w) => {
                         let _ = warn_tx.send(Ok(w));
@@ -640,6 +644,10 @@ pub fn run(
                     }
                 }
             }
+            Ok(Some((Item::Exposure { t_s, exposure, applied }, _))) => record(
+                Record::Exposure { t_s, integration_s: exposure.integration_s, gain: exposure.gain, applied },
+                &mut report,
+            ),
             Ok(Some((Item::Sample(s), arrived))) => {
                 if in_fault {
                     in_fault = false;

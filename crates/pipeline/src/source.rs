@@ -47,6 +47,15 @@ pub enum Step {
         /// Time on the sample clock, seconds.
         t_s: f64,
     },
+    /// A camera's exposure changed (light compensation, paper 2.2.3), from `t_s` on.
+    Exposure {
+        /// Time on the sample clock, seconds.
+        t_s: f64,
+        /// The exposure.
+        exposure: Exposure,
+        /// Whether the frames are taken with it (a simulated camera), or it is only a request.
+        applied: bool,
+    },
 }
 
 /// The noise model a source's readings follow unless one is given: a `tracker.noise`
@@ -176,6 +185,9 @@ pub struct FramesSource {
     noise: DefaultNoise,
     /// The exposure light compensation asked for after the last frame.
     exposure: Exposure,
+    /// The exposure last told ([`Step::Exposure`]), and the step that tells a new one.
+    told_exposure: Option<Exposure>,
+    pending: Option<Step>,
 }
 
 impl FramesSource {
@@ -264,12 +276,17 @@ impl FramesSource {
             keep_going,
             noise: DefaultNoise::camera(calib.model().sensor, "the calibration's sensor"),
             exposure: Exposure { integration_s: 5e-3, gain: 1.0 },
+            told_exposure: None,
+            pending: None,
         }
     }
 }
 
 impl Source for FramesSource {
     fn next(&mut self) -> Step {
+        if let Some(s) = self.pending.take() {
+            return s;
+        }
         let (name, frame) = match self.next_frame() {
             Ok(x) => x,
             Err(step) => return step,
@@ -295,6 +312,11 @@ impl Source for FramesSource {
                 Ok(view) => {
                     let r = self.ranger.process(&view);
                     self.exposure = r.next_exposure;
+                    if self.told_exposure != Some(r.next_exposure) {
+                        self.told_exposure = Some(r.next_exposure);
+                        self.pending =
+                            Some(Step::Exposure { t_s, exposure: r.next_exposure, applied: false });
+                    }
                     Step::Sample(RangeSample { range_m: r.range_m, ..RangeSample::no_return(t_s) })
                 }
                 Err(e) => Step::Error(format!("{name}: {e}")),
@@ -657,6 +679,9 @@ pub struct SimCamera {
     on_frame: Box<dyn FnMut() + Send>,
     shared: std::sync::Arc<std::sync::Mutex<(Vec<f64>, Vec<f64>)>>,
     noise: DefaultNoise,
+    /// The exposure last told, and a sample held back while a new one is told first.
+    told_exposure: Option<Exposure>,
+    held: Option<vcane_sim::SimSample>,
 }
 
 #[cfg(feature = "sim")]
@@ -691,6 +716,8 @@ impl SimCamera {
             on_frame,
             shared: timings,
             noise: DefaultNoise::camera(calib.model().sensor, "the calibration's sensor"),
+            told_exposure: None,
+            held: None,
         }
     }
 }
@@ -698,9 +725,16 @@ impl SimCamera {
 #[cfg(feature = "sim")]
 impl Source for SimCamera {
     fn next(&mut self) -> Step {
-        let Some(s) = self.samples.next() else { return Step::End };
-        let t0 = Instant::now();
+        let Some(s) = self.held.take().or_else(|| self.samples.next()) else { return Step::End };
         let exposure = self.ranger.exposure();
+        if self.told_exposure != Some(exposure) {
+            // The frame about to be taken is taken with a new exposure: say so first.
+            self.told_exposure = Some(exposure);
+            let t_s = s.measured.t_s;
+            self.held = Some(s);
+            return Step::Exposure { t_s, exposure, applied: true };
+        }
+        let t0 = Instant::now();
         let (img, _) = self.renderer.render(&s, exposure);
         let t1 = Instant::now();
         let view = match GrayView::packed(img, self.size.0, self.size.1) {
