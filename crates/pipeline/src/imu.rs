@@ -100,7 +100,7 @@ struct Shared {
 }
 
 /// Why an IMU cannot be used: each names the option and the value.
-#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+#[derive(Debug, thiserror::Error)]
 pub enum ImuError {
     /// An `--imu-mount` item that is not one of the known ones, or out of range.
     #[error("--imu-mount {spec:?}: {item:?}: {why}")]
@@ -122,7 +122,7 @@ pub enum ImuError {
     },
     /// The IMU's port cannot be opened.
     #[error("--imu: {0}")]
-    Port(String),
+    Port(#[from] crate::source::SourceError),
 }
 
 /// Parse an `--imu-mount` value: comma-separated `axis=x|y`, `flip`, `offset-deg=DEG`,

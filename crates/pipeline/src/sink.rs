@@ -82,9 +82,9 @@ pub enum SinkError {
     /// The cue track's WAV cannot be written.
     #[error(transparent)]
     Wav(#[from] vcane_io::wav::WavError),
-    /// A port cannot be opened (the message says which and why).
-    #[error("{0}")]
-    Port(String),
+    /// A port cannot be opened (the error says which and why).
+    #[error(transparent)]
+    Port(#[from] crate::source::SourceError),
     /// A write to a device failed.
     #[error("{path}: cannot write to {what}: {source}")]
     Write {

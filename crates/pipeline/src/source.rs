@@ -93,6 +93,65 @@ impl DefaultNoise {
     }
 }
 
+/// Why a source cannot be opened: each names the source, the port or the file.
+#[derive(Debug, thiserror::Error)]
+pub enum SourceError {
+    /// A source specification this vcane cannot use (`source SPEC: why`).
+    #[error("source {spec}: {why}")]
+    Spec {
+        /// The `--source` value.
+        spec: String,
+        /// What is wrong.
+        why: String,
+    },
+    /// A serial port that cannot be opened.
+    #[error("{path}: {why}")]
+    Port {
+        /// The port.
+        path: String,
+        /// What is wrong (no such port, busy, permission), with the system's message.
+        why: String,
+    },
+    /// A pointing-angle stream (`--pitch`) that cannot be used.
+    #[error("pitch {spec:?}: {why}")]
+    Pitch {
+        /// The `--pitch` value.
+        spec: String,
+        /// What is wrong.
+        why: String,
+    },
+    /// A pitch table that cannot be read.
+    #[error("{path}{}: {why}", line.map(|l| format!(":{l}")).unwrap_or_default())]
+    PitchTable {
+        /// The file.
+        path: String,
+        /// The line, where known.
+        line: Option<usize>,
+        /// What is wrong.
+        why: String,
+    },
+    /// The camera's calibration.
+    #[error(transparent)]
+    Calib(#[from] vcane_io::calib::CalibError),
+    /// A frame folder or its sequence.
+    #[error(transparent)]
+    Frames(#[from] FrameError),
+    /// A range-profile CSV.
+    #[error(transparent)]
+    Csv(#[from] vcane_io::profile_csv::CsvError),
+    /// A recorded session.
+    #[error(transparent)]
+    Session(#[from] vcane_io::session::SessionError),
+    /// A simulated scene.
+    #[cfg(feature = "sim")]
+    #[error(transparent)]
+    Scene(#[from] vcane_sim::SceneError),
+    /// A simulation.
+    #[cfg(feature = "sim")]
+    #[error(transparent)]
+    Sim(#[from] vcane_sim::SimError),
+}
+
 /// A source of range samples.
 pub trait Source: Send {
     /// The next step; a live source returns [`Step::Idle`] within about 50 ms when no data came.
@@ -198,10 +257,9 @@ impl FramesSource {
         rate_hz: f64,
         channel: Channel,
         keep_going: bool,
-    ) -> Result<Self, String> {
-        let files = list_frames(dir).map_err(|e| e.to_string())?;
-        let times =
-            read_sequence(dir).map_err(|e| e.to_string())?.map(|s| s.frames.iter().map(|f| f.t_s).collect());
+    ) -> Result<Self, SourceError> {
+        let files = list_frames(dir)?;
+        let times = read_sequence(dir)?.map(|s| s.frames.iter().map(|f| f.t_s).collect());
         let it = files.into_iter().map(move |p| (p.display().to_string(), read_frame(&p, channel)));
         Ok(Self::with(Box::new(it), times, calib, rate_hz, keep_going))
     }
@@ -382,9 +440,10 @@ pub struct SerialLidar {
 }
 
 /// Open a serial port with an error that says what is wrong.
-pub fn open_port(path: &str, baud: u32) -> Result<Box<dyn serialport::SerialPort>, String> {
+pub fn open_port(path: &str, baud: u32) -> Result<Box<dyn serialport::SerialPort>, SourceError> {
+    let port = |why: String| SourceError::Port { path: path.into(), why };
     if !Path::new(path).exists() {
-        return Err(format!("{path}: no such serial port (is the sensor plugged in?)"));
+        return Err(port("no such serial port (is the sensor plugged in?)".into()));
     }
     serialport::new(path, baud).timeout(Duration::from_millis(50)).open().map_err(|e| {
         let what = match e.kind() {
@@ -397,7 +456,7 @@ pub fn open_port(path: &str, baud: u32) -> Result<Box<dyn serialport::SerialPort
             }
             _ => "cannot open",
         };
-        format!("{path}: {what}: {e}")
+        port(format!("{what}: {e}"))
     })
 }
 
@@ -405,8 +464,9 @@ impl SerialLidar {
     /// Open `path` for `model` at 115200 8N1, streaming at `rate_hz` (its configured frame
     /// rate). With `wait`, a sensor that goes away is waited for (the port is reopened);
     /// without, its loss ends the source with an error.
-    pub fn open(path: &str, model: LidarModel, rate_hz: f64, wait: bool) -> Result<Self, String> {
-        let clock = SampleClock::new(rate_hz).map_err(|e| format!("{}: {e}", path))?;
+    pub fn open(path: &str, model: LidarModel, rate_hz: f64, wait: bool) -> Result<Self, SourceError> {
+        let clock = SampleClock::new(rate_hz)
+            .map_err(|e| SourceError::Port { path: path.into(), why: e.to_string() })?;
         let port = open_port(path, 115_200)?;
         Ok(SerialLidar {
             path: path.to_string(),
@@ -534,7 +594,7 @@ pub fn simulated_profile(
     scene: &vcane_sim::Scene,
     seed: u64,
     range_noise: bool,
-) -> Result<vcane_sim::Profile, String> {
+) -> Result<vcane_sim::Profile, SourceError> {
     use vcane_sim::{
         Hand, Motion, MotionConfig, NoiseConfig, PitchNoise, RangeNoise, SamplingConfig, Trajectory,
     };
@@ -580,38 +640,39 @@ pub fn simulated_profile(
 }
 
 /// Build the source named by `spec`.
-pub fn open(spec: &str, opts: &SourceOptions) -> Result<Box<dyn Source>, String> {
-    let (kind, arg) = spec.split_once(':').ok_or(format!(
-        "source {spec:?}: use sim:SCENE, sim-camera:SCENE, csv:FILE, frames:DIR, raw:WxH, tfluna:PORT, tfmini-s:PORT, tfmini-plus:PORT or replay:FILE"
-    ))?;
-    let calib = || -> Result<Calibration, String> {
-        let p = opts.calib.as_ref().ok_or(format!("source {spec}: camera sources need --calib FILE.json"))?;
-        Calibration::read(p).map_err(|e| e.to_string())
+pub fn open(spec: &str, opts: &SourceOptions) -> Result<Box<dyn Source>, SourceError> {
+    let bad = |why: &str| SourceError::Spec { spec: spec.into(), why: why.into() };
+    let (kind, arg) = spec.split_once(':').ok_or_else(|| {
+        bad("use sim:SCENE, sim-camera:SCENE, csv:FILE, frames:DIR, raw:WxH, tfluna:PORT, tfmini-s:PORT, tfmini-plus:PORT or replay:FILE")
+    })?;
+    let calib = || -> Result<Calibration, SourceError> {
+        let p = opts.calib.as_ref().ok_or_else(|| bad("camera sources need --calib FILE.json"))?;
+        Ok(Calibration::read(p)?)
     };
     let rate = opts.rate_hz.unwrap_or(15.0);
     Ok(match kind {
         #[cfg(not(feature = "sim"))]
         "sim" | "sim-camera" => {
-            return Err(format!("source {spec}: this vcane was built without the simulator (feature `sim`)"));
+            return Err(bad("this vcane was built without the simulator (feature `sim`)"));
         }
         #[cfg(feature = "sim")]
         "sim" => {
-            let sc = vcane_sim::library::load(arg).map_err(|e| e.to_string())?;
+            let sc = vcane_sim::library::load(arg)?;
             let noise = DefaultNoise::camera(vcane_core::Sensor::PROTOTYPE, "the simulated prototype camera");
             Box::new(VecSource::new(simulated_profile(&sc, 1, true)?.measured(), true).with_noise(noise))
         }
         #[cfg(feature = "sim")]
         "sim-camera" => {
             // The whole device: a self-calibrated simulated camera, frames ranged one by one.
-            let sc = vcane_sim::library::load(arg).map_err(|e| e.to_string())?;
-            let (cfg, fitted) = crate::calibration::simulated_device(1)?;
+            let sc = vcane_sim::library::load(arg)?;
+            let (cfg, fitted) = crate::calibration::simulated_device(1).map_err(|e| bad(&e))?;
             let calib = fitted.calibration;
             let profile = simulated_profile(&sc, 1, false)?;
             let timings = std::sync::Arc::new(std::sync::Mutex::new((Vec::new(), Vec::new())));
             Box::new(SimCamera::new(&sc, profile, &cfg, 15.0, &calib, Box::new(|| {}), timings))
         }
         "csv" => {
-            let r = vcane_io::read_profile(Path::new(arg), opts.keep_going).map_err(|e| e.to_string())?;
+            let r = vcane_io::read_profile(Path::new(arg), opts.keep_going)?;
             for e in &r.skipped {
                 eprintln!("skipped: {e}");
             }
@@ -625,12 +686,9 @@ pub fn open(spec: &str, opts: &SourceOptions) -> Result<Box<dyn Source>, String>
             let (w, h) = arg
                 .split_once('x')
                 .and_then(|(w, h)| Some((w.parse::<usize>().ok()?, h.parse::<usize>().ok()?)))
-                .ok_or(format!("source {spec}: expected raw:WIDTHxHEIGHT"))?;
+                .ok_or_else(|| bad("expected raw:WIDTHxHEIGHT"))?;
             if (w, h) != (c.image.width, c.image.height) {
-                return Err(format!(
-                    "source {spec}: the calibration is for {}x{}",
-                    c.image.width, c.image.height
-                ));
+                return Err(bad(&format!("the calibration is for {}x{}", c.image.width, c.image.height)));
             }
             Box::new(FramesSource::raw(std::io::stdin(), &c, rate, opts.keep_going))
         }
@@ -644,7 +702,7 @@ pub fn open(spec: &str, opts: &SourceOptions) -> Result<Box<dyn Source>, String>
             Box::new(SerialLidar::open(arg, model, rate, opts.wait_for_sensor)?)
         }
         "replay" => {
-            let s = vcane_io::session::read_session(Path::new(arg)).map_err(|e| e.to_string())?;
+            let s = vcane_io::session::read_session(Path::new(arg))?;
             let samples: Vec<RangeSample> = s
                 .records
                 .iter()
@@ -663,7 +721,7 @@ pub fn open(spec: &str, opts: &SourceOptions) -> Result<Box<dyn Source>, String>
             let pitch = samples.iter().any(|s| s.pitch_rad.is_some());
             Box::new(VecSource::new(samples, pitch))
         }
-        _ => return Err(format!("source {spec:?}: unknown kind {kind:?} (unknown sensor model?)")),
+        _ => return Err(bad(&format!("unknown kind {kind:?} (unknown sensor model?)"))),
     })
 }
 
@@ -791,9 +849,9 @@ pub fn parse_gyro_line(line: &str) -> Option<Result<f64, f64>> {
 
 impl WithPitch {
     /// Join `inner` with the pitch stream `spec` (`csv:FILE` or `serial:PORT`).
-    pub fn open(inner: Box<dyn Source>, spec: &str) -> Result<WithPitch, String> {
-        let (kind, arg) =
-            spec.split_once(':').ok_or(format!("pitch {spec:?}: use csv:FILE or serial:PORT"))?;
+    pub fn open(inner: Box<dyn Source>, spec: &str) -> Result<WithPitch, SourceError> {
+        let bad = || SourceError::Pitch { spec: spec.into(), why: "use csv:FILE or serial:PORT".into() };
+        let (kind, arg) = spec.split_once(':').ok_or_else(bad)?;
         let feed = match kind {
             "csv" => {
                 let mut rdr = csv_rows(Path::new(arg))?;
@@ -848,7 +906,7 @@ impl WithPitch {
                 });
                 PitchFeed::Live(latest, stop)
             }
-            _ => return Err(format!("pitch {spec:?}: use csv:FILE or serial:PORT")),
+            _ => return Err(bad()),
         };
         Ok(WithPitch { inner, feed })
     }
@@ -876,12 +934,17 @@ impl WithPitch {
 }
 
 /// `(t_s, pitch_rad)` rows of a CSV with those columns.
-fn csv_rows(path: &Path) -> Result<Vec<(f64, f64)>, String> {
-    let text = std::fs::read_to_string(path).map_err(|e| format!("{}: cannot read: {e}", path.display()))?;
+fn csv_rows(path: &Path) -> Result<Vec<(f64, f64)>, SourceError> {
+    let at = |line: Option<usize>, why: String| SourceError::PitchTable {
+        path: path.display().to_string(),
+        line,
+        why,
+    };
+    let text = std::fs::read_to_string(path).map_err(|e| at(None, format!("cannot read: {e}")))?;
     let mut lines = text.lines();
     let header: Vec<&str> = lines.next().unwrap_or("").split(',').map(str::trim).collect();
     let col = |n: &str| {
-        header.iter().position(|h| *h == n).ok_or(format!("{}:1: missing column {n}", path.display()))
+        header.iter().position(|h| *h == n).ok_or_else(|| at(Some(1), format!("missing column {n}")))
     };
     let (ct, cp) = (col("t_s")?, col("pitch_rad")?);
     let mut out = Vec::new();
@@ -891,7 +954,7 @@ fn csv_rows(path: &Path) -> Result<Vec<(f64, f64)>, String> {
         match (num(ct), num(cp)) {
             (Some(t), Some(p)) => out.push((t, p)),
             _ if cells.get(cp).is_some_and(|v| v.is_empty()) => {}
-            _ => return Err(format!("{}:{}: t_s and pitch_rad must be numbers", path.display(), i + 2)),
+            _ => return Err(at(Some(i + 2), "t_s and pitch_rad must be numbers".into())),
         }
     }
     Ok(out)
