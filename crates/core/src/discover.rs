@@ -27,6 +27,7 @@
 //! confidence grows; it is announced once. Without pitch, nothing is announced: the points
 //! cannot be placed (see the README for what range-only can do).
 
+pub use crate::gait::{GaitDetector, WALK_SPEED_M_S};
 use crate::sample::RangeSample;
 use crate::track::{Status, Step};
 
@@ -264,87 +265,6 @@ impl Bob {
         }
         self.last_t_s = Some(t_s);
         self.z_m
-    }
-}
-
-/// Whether the user walks, from the hand's motion at the step frequency, and the forward
-/// speed assumed while they do. The forward speed is not observable from the points (a level
-/// floor looks the same from anywhere) nor from an accelerometer (its integral drifts), so a
-/// walking user is taken to walk at [`WALK_SPEED_M_S`]: that removes most of the smear the walk
-/// puts on every vertical face and the distance it adds to every edge told late.
-///
-/// Walking is either of: the RMS over about a second of the pitch rate band-passed to about
-/// 0.5-3 Hz (the gait's pitch wobble; the sweep's own rate is slower, tremor faster), or, with
-/// an accelerometer, of the vertical acceleration low-passed to 3 Hz (the gait's bob; tremor's
-/// acceleration is faster).
-#[derive(Clone, Copy, Debug, PartialEq, Default)]
-pub struct GaitDetector {
-    last: Option<(f64, f64)>,
-    rate_fast: [f64; 2],
-    rate_slow: f64,
-    accel_low: [f64; 2],
-    energy_rate: f64,
-    energy_accel: f64,
-    walking: bool,
-    levels: [f64; 2],
-}
-
-/// The forward speed of a walking user, m/s (the middle of 0.5-1.5 m/s).
-pub const WALK_SPEED_M_S: f64 = 1.0;
-/// Walking above this RMS vertical acceleration, m/s^2 ...
-const WALK_ACCEL_RMS_M_S2: f64 = 1.4;
-/// ... or above this RMS band-passed pitch rate, rad/s (pitch only).
-const WALK_PITCH_RATE_RMS_RAD_S: f64 = 0.32;
-/// Time constant of the two low-pass stages before both, seconds (a 3 Hz corner).
-const GAIT_LOW_PASS_S: f64 = 0.05;
-/// Hysteresis of both: stop walking below this share of the threshold.
-const WALK_HYSTERESIS: f64 = 0.6;
-
-impl GaitDetector {
-    /// Feed a sample's time, pitch and acceleration; returns the forward speed assumed, m/s.
-    pub fn update(&mut self, t_s: f64, pitch_rad: f64, accel_m_s2: Option<[f64; 2]>) -> f64 {
-        let Some((t0, p0)) = self.last.replace((t_s, pitch_rad)) else { return 0.0 };
-        let dt = t_s - t0;
-        if !(dt > 0.0 && dt < 0.5) {
-            return self.speed();
-        }
-        let k = |tau: f64| 1.0 - libm::exp(-dt / tau);
-        // Two low-pass stages keep tremor (6-12 Hz) out; the slow one removes the sweep's rate.
-        let rate = (pitch_rad - p0) / dt;
-        let lp = |x: &mut [f64; 2], v: f64, tau: f64| {
-            x[0] += k(tau) * (v - x[0]);
-            x[1] += k(tau) * (x[0] - x[1]);
-            x[1]
-        };
-        let fast = lp(&mut self.rate_fast, rate, GAIT_LOW_PASS_S);
-        self.rate_slow += k(0.3) * (fast - self.rate_slow);
-        let band = fast - self.rate_slow;
-        self.energy_rate += k(1.0) * (band * band - self.energy_rate);
-        let mut level = libm::sqrt(self.energy_rate) / WALK_PITCH_RATE_RMS_RAD_S;
-        self.levels[0] = libm::sqrt(self.energy_rate);
-        if let Some([_, up]) = accel_m_s2 {
-            let a = lp(&mut self.accel_low, up, GAIT_LOW_PASS_S);
-            self.energy_accel += k(1.0) * (a * a - self.energy_accel);
-            self.levels[1] = libm::sqrt(self.energy_accel);
-            level = level.max(libm::sqrt(self.energy_accel) / WALK_ACCEL_RMS_M_S2);
-        }
-        self.walking = if self.walking { level > WALK_HYSTERESIS } else { level > 1.0 };
-        self.speed()
-    }
-
-    /// The two gait measures: the band-passed pitch rate's RMS (rad/s) and the low-passed
-    /// vertical acceleration's RMS (m/s^2).
-    pub fn levels(&self) -> [f64; 2] {
-        self.levels
-    }
-
-    /// Whether the user walks.
-    pub fn walking(&self) -> bool {
-        self.walking
-    }
-
-    fn speed(&self) -> f64 {
-        if self.walking { WALK_SPEED_M_S } else { 0.0 }
     }
 }
 

@@ -24,6 +24,7 @@
 pub mod cue;
 pub mod discover;
 pub mod exposure;
+pub mod gait;
 pub mod geometry;
 pub mod image;
 pub mod plane;

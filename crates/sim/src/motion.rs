@@ -341,9 +341,11 @@ impl Motion {
 impl Motion {
     /// Linear acceleration of the optical centre at `t_s`, world frame `[forward, up]`, m/s^2
     /// (what a fusion IMU on the device reports, gravity removed): a central second difference
-    /// of the smooth pose.
+    /// of the smooth pose, kept within the motion (the pose stops at its ends, and a difference
+    /// across an end would read the sweep's start as a jolt).
     pub fn accel_m_s2(&self, t_s: f64) -> [f64; 2] {
         const H: f64 = 2e-3;
+        let t_s = t_s.clamp(H, (self.duration_s - H).max(H));
         let (a, b, c) = (self.pose(t_s - H).origin, self.pose(t_s).origin, self.pose(t_s + H).origin);
         [(a[0] - 2.0 * b[0] + c[0]) / (H * H), (a[1] - 2.0 * b[1] + c[1]) / (H * H)]
     }
@@ -440,6 +442,21 @@ mod tests {
         let a = m.accel_m_s2(t);
         let rot = Motion::new(MotionConfig::ideal(1.0, -1.0, -0.2, 0.2)).unwrap().accel_m_s2(t);
         assert!((a[1] - rot[1] + 0.03 * w * w).abs() < 1e-3, "{a:?}");
+    }
+
+    #[test]
+    fn the_acceleration_at_the_ends_of_a_sweep_has_no_jolt() {
+        // A sensor 15 cm ahead of the wrist swept at 0.4 rad/s: its acceleration is the
+        // centripetal 0.15 * 0.4^2 = 0.024 m/s^2 throughout, also at the first and last sample
+        // (a difference across an end would read the start from rest as a 15 m/s^2 jolt).
+        let mut cfg = MotionConfig::ideal(1.0, -1.0, -0.2, 0.4);
+        cfg.hand.offset_forward_m = 0.15;
+        let m = Motion::new(cfg).unwrap();
+        for t in [0.0, 0.5, m.duration_s()] {
+            let a = m.accel_m_s2(t);
+            let norm = (a[0] * a[0] + a[1] * a[1]).sqrt();
+            assert!((norm - 0.024).abs() < 1e-3, "{t}: {a:?}");
+        }
     }
 
     #[test]

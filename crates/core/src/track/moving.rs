@@ -24,6 +24,7 @@
 use nalgebra::{Matrix4, Vector4};
 
 use super::{PlaneModel, Prediction};
+use crate::gait::GaitDetector;
 
 /// What the model knows about the device's motion.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -59,6 +60,10 @@ pub struct MovingConfig {
     /// Standard deviation of the vertical speed between tracks, m/s: the bob's, for
     /// [`Motion::Gait`]; what integrating the accelerometer leaves, for [`Motion::Accel`].
     pub vertical_speed_sigma_m_s: f64,
+    /// The same before anything is known of the speed (the first samples of a run), m/s: the
+    /// bob's; it falls to `vertical_speed_sigma_m_s` as the accelerometer's integral forgets its
+    /// unknown start.
+    pub first_vertical_speed_sigma_m_s: f64,
     /// Prior of the sensor's forward offset from the wrist ([`Motion::Gait`]), metres, and its
     /// standard deviation.
     pub offset_prior_m: (f64, f64),
@@ -75,6 +80,8 @@ struct Pending {
     grad: Vector4<f64>,
     h: f64,
     theta: f64,
+    /// The prediction's variance.
+    var: f64,
 }
 
 /// EKF on `[psi, rho, w, c]` (see the module doc).
@@ -99,16 +106,68 @@ pub struct MovingPivot {
     carried: (f64, f64),
     /// The tracked point's world velocity between tracks.
     vel: Velocity,
+    /// The start check of a new track (see [`StartCheck`]).
+    check: Option<StartCheck>,
 }
 
-/// The tracked point's world velocity `[forward, up]` as known between tracks: integrated from
-/// the accelerometer when there is one (the vertical part leaks to zero: the ground is level on
-/// average), set from the last track's speed along its normal when a track ends.
+/// Readings of a new track the start check keeps.
+const CHECK_SAMPLES: usize = 6;
+
+/// A reading kept for the start check.
+#[derive(Clone, Copy, Debug, PartialEq, Default)]
+struct Kept {
+    t_s: f64,
+    accel: Option<[f64; 2]>,
+    theta: f64,
+    z_m: f64,
+    r_m2: f64,
+}
+
+/// The first readings of a track, kept to check its start: two readings close together fix a
+/// surface's direction poorly (a reading 3 sigma off turns a floor into a 30-degree slope), and
+/// on a steady sweep a wrong direction and a wrong vertical speed explain the readings that
+/// follow equally well, so a wrong start stays wrong. After each of the first readings the
+/// track is run again from its start as a floor and as a wall (the axis prior imposed), and the
+/// hypothesis that predicted the readings best (log-likelihood) is kept.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct StartCheck {
+    /// The start's state as [`MovingPivot::start`] left it (for the carried fourth state).
+    x: Vector4<f64>,
+    p: Matrix4<f64>,
+    t_s: f64,
+    accel: Option<[f64; 2]>,
+    /// The start's second reading: pitch, range and its variance.
+    theta: f64,
+    z_m: f64,
+    r_m2: f64,
+    /// The speed along a floor's and a wall's normal the velocity observer gave, with sigmas.
+    speeds: [(f64, f64); 2],
+    kept: [Kept; CHECK_SAMPLES],
+    n: usize,
+    /// Log-likelihood of the kept readings under the running track.
+    ll: f64,
+}
+
+/// The tracked point's world velocity `[forward, up]` as known between tracks.
+///
+/// Forward: the walking speed's prior, or what the last wall showed, forgotten over a few
+/// seconds. Vertical, two estimates: the accelerometer's integral leaked towards zero (the
+/// ground is level on average; its error is bounded but it starts from an unknown speed), and,
+/// after a track on a floor ends, that track's speed carried on by the accelerometer (exact at
+/// first, its error growing with the bias and noise integrated since). The more certain one is
+/// used.
 #[derive(Clone, Copy, Debug, PartialEq)]
 struct Velocity {
     v: [f64; 2],
     sigma: [f64; 2],
     t_s: Option<f64>,
+    /// Time of the first sample, seconds.
+    t0_s: Option<f64>,
+    /// The leaked integral of the vertical acceleration, m/s.
+    leaked_m_s: f64,
+    /// A floor track's vertical speed carried on: speed (m/s), its variance at the hand-over
+    /// (m^2/s^2) and the time since, seconds.
+    anchored: Option<(f64, f64, f64)>,
 }
 
 /// Time constant of the vertical velocity's leak towards zero, seconds (well below the gait's
@@ -118,24 +177,63 @@ const VERTICAL_LEAK_S: f64 = 1.0;
 const FORWARD_MEMORY_S: f64 = 3.0;
 /// Smallest uncertainty of a forward speed learned from a wall, m/s (the walking speed varies).
 const LEARNED_SPEED_SIGMA_M_S: f64 = 0.1;
+/// Smallest uncertainty of a vertical speed handed over by a floor track, m/s.
+const LEARNED_VERTICAL_SIGMA_M_S: f64 = 0.01;
 
 impl Velocity {
+    fn new(cfg: &MovingConfig) -> Self {
+        Velocity {
+            v: [cfg.forward_speed_prior_m_s.0, 0.0],
+            sigma: [cfg.forward_speed_prior_m_s.1, cfg.vertical_speed_sigma_m_s],
+            t_s: None,
+            t0_s: None,
+            leaked_m_s: 0.0,
+            anchored: None,
+        }
+    }
+
     fn advance(&mut self, t_s: f64, accel: Option<[f64; 2]>, cfg: &MovingConfig) {
-        let dt = self.t_s.map_or(0.0, |t| (t_s - t).clamp(0.0, MAX_DT_S));
+        // Samples fed again after a restart are older than the last one: nothing to integrate.
+        if self.t_s.is_some_and(|t| t_s <= t) {
+            return;
+        }
+        let dt = self.t_s.map_or(0.0, |t| (t_s - t).min(MAX_DT_S));
         self.t_s = Some(t_s);
+        let since = t_s - *self.t0_s.get_or_insert(t_s);
         // Only the vertical part is integrated: the forward part of the accelerometer carries the
         // surge (a centimetre) and its bias, which would wander without bound; the walking speed
         // itself only a wall shows.
-        if let (Motion::Accel, Some(a)) = (cfg.motion, accel) {
-            self.v[1] += a[1] * dt;
-        }
-        self.v[1] *= libm::exp(-dt / VERTICAL_LEAK_S);
+        let up = match (cfg.motion, accel) {
+            (Motion::Accel, Some(a)) => a[1],
+            _ => 0.0,
+        };
+        self.leaked_m_s = (self.leaked_m_s + up * dt) * libm::exp(-dt / VERTICAL_LEAK_S);
+        // The leaked integral starts from an unknown speed, which leaks away with the integral's
+        // own leak: until then the speed is as uncertain as the bob's.
+        let steady = cfg.vertical_speed_sigma_m_s;
+        let unknown = cfg.first_vertical_speed_sigma_m_s.max(steady) * libm::exp(-since / VERTICAL_LEAK_S);
+        let leaked_var = steady * steady + unknown * unknown;
+        // Without an accelerometer the unmodelled acceleration is the gait's; with one, what its
+        // bias and noise leave.
+        let (density, bias) = match (cfg.motion, accel) {
+            (Motion::Accel, Some(_)) => (cfg.accel_density_m2_s3, cfg.bias_sigma_m_s2),
+            (Motion::Accel, None) => (cfg.gait_density_m2_s3, cfg.bias_sigma_m_s2),
+            (Motion::Gait, _) => (cfg.accel_density_m2_s3, 0.0),
+        };
+        self.anchored = self.anchored.and_then(|(v, var0, age)| {
+            let age = age + dt;
+            let var = var0 + density * age + (bias * age) * (bias * age);
+            (var < leaked_var).then_some((v + up * dt, var0, age))
+        });
+        (self.v[1], self.sigma[1]) = match self.anchored {
+            Some((v, var0, age)) => (v, libm::sqrt(var0 + density * age + (bias * age) * (bias * age))),
+            None => (self.leaked_m_s, libm::sqrt(leaked_var)),
+        };
         // A learned forward speed is forgotten: it fades and its uncertainty grows back.
         let k = libm::exp(-dt / FORWARD_MEMORY_S);
         let (mean, sigma) = cfg.forward_speed_prior_m_s;
         self.v[0] = mean + (self.v[0] - mean) * k;
         self.sigma[0] = sigma - (sigma - self.sigma[0]) * k;
-        self.sigma[1] = cfg.vertical_speed_sigma_m_s;
     }
 
     /// Speed along `n` with its standard deviation: `w = -n . v`.
@@ -145,10 +243,10 @@ impl Velocity {
         (w, libm::sqrt(var))
     }
 
-    /// What a finished track said: speed `w` along normal `n` (mostly horizontal or vertical).
-    /// `sigma_w` is the track's own uncertainty of `w`: a short track that never learned the
-    /// speed must not hand on a confident guess (each wrong guess would end the next track early
-    /// and teach the one after it the same mistake).
+    /// What a finished track said: speed `w` along normal `n` (mostly horizontal or vertical)
+    /// at the last sample's time. `sigma_w` is the track's own uncertainty of `w`: a short track
+    /// that never learned the speed must not hand on a confident guess (each wrong guess would
+    /// end the next track early and teach the one after it the same mistake).
     fn learn(&mut self, n: (f64, f64), w: f64, sigma_w: f64) {
         if libm::fabs(n.0) > 0.8 {
             let sigma = (sigma_w / libm::fabs(n.0)).max(LEARNED_SPEED_SIGMA_M_S);
@@ -157,7 +255,12 @@ impl Velocity {
                 self.sigma[0] = sigma;
             }
         } else if libm::fabs(n.1) > 0.8 {
-            self.v[1] = -w / n.1;
+            let sigma = (sigma_w / libm::fabs(n.1)).max(LEARNED_VERTICAL_SIGMA_M_S);
+            if sigma < self.sigma[1] {
+                self.v[1] = -w / n.1;
+                self.sigma[1] = sigma;
+                self.anchored = Some((self.v[1], sigma * sigma, 0.0));
+            }
         }
     }
 }
@@ -190,11 +293,8 @@ impl MovingPivot {
             last_accel: None,
             pending: None,
             carried,
-            vel: Velocity {
-                v: [cfg.forward_speed_prior_m_s.0, 0.0],
-                sigma: [cfg.forward_speed_prior_m_s.1, cfg.vertical_speed_sigma_m_s],
-                t_s: None,
-            },
+            vel: Velocity::new(&cfg),
+            check: None,
         }
     }
 
@@ -277,17 +377,75 @@ impl MovingPivot {
         Some((h, Vector4::new(-dh_dtheta, sec, 0.0, dc), dh_dtheta))
     }
 
+    /// Keep a reading of a new track and check its start (see [`StartCheck`]).
+    fn check_start(&mut self, kept: Kept, ll: f64) {
+        let Some(mut c) = self.check else { return };
+        c.kept[c.n] = kept;
+        c.n += 1;
+        c.ll += ll;
+        for (i, axis) in [-core::f64::consts::FRAC_PI_2, 0.0].into_iter().enumerate() {
+            if let Some((ll_axis, m)) = self.replay(&c, axis, c.speeds[i])
+                && ll_axis > c.ll
+            {
+                (self.x, self.p) = (m.x, m.p);
+                c.ll = ll_axis;
+            }
+        }
+        self.check = (c.n < CHECK_SAMPLES).then_some(c);
+    }
+
+    /// The track started again from the start's second reading alone as a surface along
+    /// `axis` (within the axis prior), moving at `speed` (and its sigma) along its normal: the
+    /// log-likelihood of the kept readings and the model after them.
+    fn replay(&self, c: &StartCheck, axis: f64, speed: (f64, f64)) -> Option<(f64, MovingPivot)> {
+        let mut m = *self;
+        m.check = None;
+        let sigma = self.cfg.axis_prior_sigma_rad;
+        let a = self.offset(&c.x);
+        let (sn, cs) = (libm::sin(c.theta - axis), libm::cos(c.theta - axis));
+        if cs < MIN_COS {
+            return None;
+        }
+        let reach = c.z_m + a;
+        let mut p = Matrix4::zeros();
+        p[(0, 0)] = sigma * sigma;
+        p[(0, 1)] = sigma * sigma * reach * sn;
+        p[(1, 0)] = p[(0, 1)];
+        p[(1, 1)] = cs * cs * c.r_m2 + (reach * sn) * (reach * sn) * sigma * sigma;
+        p[(2, 2)] = speed.1 * speed.1;
+        p[(3, 3)] = c.p[(3, 3)];
+        if self.cfg.motion == Motion::Gait {
+            p[(1, 3)] = cs * c.p[(3, 3)];
+            p[(3, 1)] = p[(1, 3)];
+            p[(1, 1)] += cs * cs * c.p[(3, 3)];
+        }
+        m.x = Vector4::new(axis, reach * cs, speed.0, c.x[3]);
+        (m.p, m.t_s, m.last_accel, m.last_theta) = (p, c.t_s, c.accel, c.theta);
+        let mut ll = 0.0;
+        for k in &c.kept[..c.n] {
+            m.next = (k.t_s, k.accel);
+            let pred = m.predict(Some(k.theta))?;
+            ll += log_likelihood(k.z_m - pred.range_m, pred.variance_m2 + k.r_m2);
+            m.correct(k.z_m, k.r_m2);
+        }
+        Some((ll, m))
+    }
+
     /// Pull a new surface's direction towards the nearest axis (floor, wall, ceiling) when it is
     /// within three prior sigmas of it: one Kalman update with a pseudo-measurement of `psi`.
-    fn axis_prior(&mut self) {
+    fn axis_prior(&mut self, gate_sigmas: f64) {
+        let quarter = core::f64::consts::FRAC_PI_2;
+        self.impose_axis(libm::round(self.x[0] / quarter) * quarter, gate_sigmas);
+    }
+
+    /// Pull the direction towards `axis` when it is within `gate_sigmas` prior sigmas of it.
+    fn impose_axis(&mut self, axis: f64, gate_sigmas: f64) {
         let sigma = self.cfg.axis_prior_sigma_rad;
         if !(sigma > 0.0) {
             return;
         }
-        let quarter = core::f64::consts::FRAC_PI_2;
-        let axis = libm::round(self.x[0] / quarter) * quarter;
-        let d = self.x[0] - axis;
-        if libm::fabs(d) > 3.0 * sigma {
+        let d = libm::atan2(libm::sin(self.x[0] - axis), libm::cos(self.x[0] - axis));
+        if libm::fabs(d) > gate_sigmas * sigma {
             return;
         }
         let ph = self.p.column(0).into_owned();
@@ -352,10 +510,23 @@ impl MovingPivot {
         }
         self.x = Vector4::new(psi, rho, w0, self.carried.0);
         self.p = p;
-        self.axis_prior();
         self.t_s = self.next.0;
         self.last_accel = self.next.1;
         self.last_theta = theta;
+        self.check = Some(StartCheck {
+            x: self.x,
+            p: self.p,
+            t_s: self.t_s,
+            accel: self.last_accel,
+            theta,
+            z_m,
+            r_m2,
+            speeds: [self.vel.along((0.0, -1.0)), self.vel.along((1.0, 0.0))],
+            kept: [Kept::default(); CHECK_SAMPLES],
+            n: 0,
+            ll: 0.0,
+        });
+        self.axis_prior(3.0);
         self.ready = true;
         true
     }
@@ -364,8 +535,10 @@ impl MovingPivot {
 impl PlaneModel for MovingPivot {
     fn reset(&mut self) {
         if self.ready {
-            let n = (libm::cos(self.x[0]), libm::sin(self.x[0]));
-            self.vel.learn(n, self.x[2], libm::sqrt(self.p[(2, 2)].max(0.0)));
+            // The track's speed, carried on to the last sample's time.
+            let (x, p) = self.propagate(self.last_theta);
+            let n = (libm::cos(x[0]), libm::sin(x[0]));
+            self.vel.learn(n, x[2], libm::sqrt(p[(2, 2)].max(0.0)));
             // Carry the offset (a property of the hand, not of the surface); a bias along the
             // old normal says little about the next one.
             self.carried = match self.cfg.motion {
@@ -379,6 +552,7 @@ impl PlaneModel for MovingPivot {
         self.first = None;
         self.ready = false;
         self.pending = None;
+        self.check = None;
     }
 
     fn ready(&self) -> bool {
@@ -409,12 +583,13 @@ impl PlaneModel for MovingPivot {
         let (h, grad, dtheta) = self.observe(&x, theta)?;
         let var = (grad.transpose() * p * grad)[0]
             + dtheta * dtheta * self.cfg.pitch_sigma_rad * self.cfg.pitch_sigma_rad;
-        self.pending = Some(Pending { x, p, grad, h, theta });
+        self.pending = Some(Pending { x, p, grad, h, theta, var });
         Some(Prediction { range_m: h, variance_m2: var })
     }
 
     fn correct(&mut self, z_m: f64, r_m2: f64) -> f64 {
-        let Some(Pending { x, p, grad, h, theta }) = self.pending.take() else { return z_m };
+        let Some(Pending { x, p, grad, h, theta, var }) = self.pending.take() else { return z_m };
+        let ll = log_likelihood(z_m - h, var + r_m2);
         let ph = p * grad;
         let s = grad.dot(&ph) + r_m2;
         let k = ph / s;
@@ -424,6 +599,8 @@ impl PlaneModel for MovingPivot {
         self.t_s = self.next.0;
         self.last_accel = self.next.1;
         self.last_theta = theta;
+        let kept = Kept { t_s: self.next.0, accel: self.next.1, theta, z_m, r_m2 };
+        self.check_start(kept, ll);
         self.observe(&self.x, theta).map_or(z_m, |o| o.0)
     }
 
@@ -438,9 +615,7 @@ impl PlaneModel for MovingPivot {
     }
 
     fn at_sample(&mut self, _index: u64, t_s: f64, accel_m_s2: Option<[f64; 2]>) {
-        if self.vel.t_s != Some(t_s) {
-            self.vel.advance(t_s, accel_m_s2, &self.cfg);
-        }
+        self.vel.advance(t_s, accel_m_s2, &self.cfg);
         self.next = (t_s, accel_m_s2);
     }
 }
@@ -455,6 +630,9 @@ const STAY: f64 = 0.98;
 /// adds little to a walker's false alarms).
 const WALK_DECIDES: f64 = 0.2;
 
+/// The probability that the hand walks, at least, once a gait shows in its motion.
+const WALKING_SEEN: f64 = 0.99;
+
 /// For a hand that may walk or stand: two moving-pivot models of one kind (pitch only, or pitch
 /// and acceleration), one for a still hand and one for the gait, and the probability that the hand walks (an interacting-models
 /// filter reduced to its decision: the walking model predicts unless the still one is clearly
@@ -466,12 +644,37 @@ pub struct GaitBank {
     walk: MovingPivot,
     p_walk: f64,
     pending: Option<(Option<Prediction>, Option<Prediction>)>,
+    /// Whether the hand walks, from its motion at the step frequency.
+    gait: GaitDetector,
+    /// The announced sample's time and acceleration, and the last time fed to `gait`.
+    next: (f64, Option<[f64; 2]>),
+    gait_t_s: Option<f64>,
 }
 
 impl GaitBank {
     /// A bank of `still` and `walk` (models of the same [`Motion`] with different gait sizes).
     pub fn new(still: MovingConfig, walk: MovingConfig) -> Self {
-        GaitBank { still: MovingPivot::new(still), walk: MovingPivot::new(walk), p_walk: 0.5, pending: None }
+        GaitBank {
+            still: MovingPivot::new(still),
+            walk: MovingPivot::new(walk),
+            p_walk: 0.5,
+            pending: None,
+            gait: GaitDetector::quick(),
+            next: (0.0, None),
+            gait_t_s: None,
+        }
+    }
+
+    /// Feed the gait detector the announced sample (once: samples fed again after a restart
+    /// are older).
+    fn watch_gait(&mut self, pitch_rad: Option<f64>) {
+        let (t, accel) = self.next;
+        if let Some(theta) = pitch_rad
+            && self.gait_t_s.is_none_or(|last| t > last)
+        {
+            self.gait.update(t, theta, accel);
+            self.gait_t_s = Some(t);
+        }
     }
 
     /// The probability that the hand walks.
@@ -482,6 +685,11 @@ impl GaitBank {
     fn prior(&self) -> f64 {
         self.p_walk * STAY + (1.0 - self.p_walk) * (1.0 - STAY)
     }
+}
+
+/// Log-likelihood of an innovation `e` of variance `s` (without the constant).
+fn log_likelihood(e: f64, s: f64) -> f64 {
+    -0.5 * (e * e / s + libm::log(s))
 }
 
 /// Gaussian likelihood of `z` for a prediction plus observation variance `r`.
@@ -503,11 +711,13 @@ impl PlaneModel for GaitBank {
     }
 
     fn init(&mut self, pitch_rad: Option<f64>, z_m: f64, r_m2: f64) {
+        self.watch_gait(pitch_rad);
         self.still.init(pitch_rad, z_m, r_m2);
         self.walk.init(pitch_rad, z_m, r_m2);
     }
 
     fn predict(&mut self, pitch_rad: Option<f64>) -> Option<Prediction> {
+        self.watch_gait(pitch_rad);
         let (a, b) = (self.still.predict(pitch_rad), self.walk.predict(pitch_rad));
         self.pending = Some((a, b));
         match (a, b) {
@@ -525,6 +735,11 @@ impl PlaneModel for GaitBank {
             let den = num + (1.0 - prior) * ls;
             // Keep both hypotheses alive: a probability never quite reaches 0 or 1.
             self.p_walk = if den > 0.0 { (num / den).clamp(0.01, 0.99) } else { prior };
+        }
+        // A gait in the hand's motion settles it: the still model would take every bob for an
+        // edge.
+        if self.gait.walking() {
+            self.p_walk = self.p_walk.max(WALKING_SEEN);
         }
         let fs = if a.is_some() { Some(self.still.correct(z_m, r_m2)) } else { None };
         let fw = if b.is_some() { Some(self.walk.correct(z_m, r_m2)) } else { None };
@@ -548,6 +763,7 @@ impl PlaneModel for GaitBank {
     }
 
     fn at_sample(&mut self, index: u64, t_s: f64, accel_m_s2: Option<[f64; 2]>) {
+        self.next = (t_s, accel_m_s2);
         self.still.at_sample(index, t_s, accel_m_s2);
         self.walk.at_sample(index, t_s, accel_m_s2);
     }
@@ -567,6 +783,7 @@ mod tests {
             forward_speed_prior_m_s: (0.0, 0.5),
             axis_prior_sigma_rad: 0.0,
             vertical_speed_sigma_m_s: 0.1,
+            first_vertical_speed_sigma_m_s: 0.1,
             offset_prior_m: (0.1, 0.05),
             bias_sigma_m_s2: 0.05,
         }
@@ -638,12 +855,12 @@ mod tests {
         let mut m = MovingPivot::new(c);
         m.p = Matrix4::identity() * 0.04;
         m.x = Vector4::new(-std::f64::consts::FRAC_PI_2 + 0.1, 1.0, 0.0, 0.1);
-        m.axis_prior();
+        m.axis_prior(3.0);
         let pulled = m.x[0] + std::f64::consts::FRAC_PI_2;
         assert!(pulled > 0.0 && pulled < 0.1 * 0.7, "{pulled}");
         // Farther than three sigmas from any axis: untouched.
         m.x[0] = -std::f64::consts::FRAC_PI_4;
-        m.axis_prior();
+        m.axis_prior(3.0);
         assert_eq!(m.x[0], -std::f64::consts::FRAC_PI_4);
     }
 
@@ -672,6 +889,74 @@ mod tests {
     fn the_bank_tells_a_walking_hand_from_a_still_one() {
         assert!(p_walk_after(0.0) < 0.2, "{}", p_walk_after(0.0));
         assert!(p_walk_after(0.03) > 0.8, "{}", p_walk_after(0.03));
+    }
+
+    /// Track a floor under a wrist at 1 m swept at 0.4 rad/s, its second reading `kick_m` off,
+    /// with the start check or not; the worst direction error over the track, degrees.
+    fn floor_direction_error_deg(kick_m: f64, check: bool) -> f64 {
+        let mut c = cfg(Motion::Accel);
+        c.axis_prior_sigma_rad = 0.15;
+        let mut m = MovingPivot::new(c);
+        let mut worst: f64 = 0.0;
+        for i in 0..30 {
+            let t = i as f64 / 30.0;
+            let theta = -1.2 + 0.4 * t;
+            let z = floor_range(1.0, 0.0, theta) + if i == 0 { kick_m } else { 0.0 };
+            m.at_sample(i, t, Some([0.0, 0.0]));
+            if !m.ready() {
+                m.init(Some(theta), z, 1e-4);
+                if !check {
+                    m.check = None;
+                }
+                continue;
+            }
+            if m.predict(Some(theta)).is_none() {
+                return f64::INFINITY;
+            }
+            m.correct(z, 1e-4);
+            if i > 8 {
+                worst = worst.max((m.x[0] + std::f64::consts::FRAC_PI_2).abs().to_degrees());
+            }
+        }
+        worst
+    }
+
+    #[test]
+    fn a_start_thrown_off_by_one_reading_is_checked_against_a_floor() {
+        // A first reading 4 sigma off tilts the two-reading start; the check restarts the track
+        // as a floor, which the readings that follow fit better.
+        let unchecked = floor_direction_error_deg(0.04, false);
+        let checked = floor_direction_error_deg(0.04, true);
+        assert!(unchecked > 3.0, "the unchecked start should be tilted: {unchecked}");
+        assert!(checked < 1.0, "{checked}");
+        // A clean start is left as it is.
+        assert!(floor_direction_error_deg(0.0, true) < 1.0);
+    }
+
+    #[test]
+    fn readings_fed_again_after_a_restart_are_not_integrated_twice() {
+        let mut v = Velocity::new(&cfg(Motion::Accel));
+        v.advance(0.0, Some([0.0, 1.0]), &cfg(Motion::Accel));
+        v.advance(0.1, Some([0.0, 1.0]), &cfg(Motion::Accel));
+        let once = v.v[1];
+        // A restart feeds the candidate (older) and then the newest sample again.
+        v.advance(0.05, Some([0.0, 1.0]), &cfg(Motion::Accel));
+        v.advance(0.1, Some([0.0, 1.0]), &cfg(Motion::Accel));
+        assert_eq!(v.v[1], once);
+        assert!(once > 0.09 && once < 0.1, "{once}");
+    }
+
+    #[test]
+    fn a_floor_track_hands_its_vertical_speed_on() {
+        let c = cfg(Motion::Accel);
+        let mut v = Velocity::new(&c);
+        v.advance(0.0, Some([0.0, 0.0]), &c);
+        v.learn((0.0, -1.0), 0.3, 0.01);
+        assert!((v.v[1] - 0.3).abs() < 1e-12 && v.sigma[1] < 0.011);
+        // Carried on by the accelerometer, its uncertainty growing with the bias integrated.
+        v.advance(0.1, Some([0.0, 2.0]), &c);
+        assert!((v.v[1] - 0.5).abs() < 1e-9, "{}", v.v[1]);
+        assert!(v.sigma[1] > 0.01 && v.sigma[1] < c.vertical_speed_sigma_m_s);
     }
 
     #[test]

@@ -164,6 +164,7 @@ fn moving_config(s: &Settings) -> MovingConfig {
         } else {
             WALK_VERTICAL_SPEED_SIGMA_GAIT_M_S
         },
+        first_vertical_speed_sigma_m_s: WALK_VERTICAL_SPEED_SIGMA_GAIT_M_S,
         offset_prior_m: (s.offset_forward_m, OFFSET_SIGMA_M),
         bias_sigma_m_s2: ACCEL_BIAS_SIGMA_M_S2,
     }
@@ -192,6 +193,7 @@ pub fn tracker(s: &Settings) -> Tracker<AnyModel> {
                     STILL_DENSITY
                 },
                 vertical_speed_sigma_m_s: STILL_SPEED_SIGMA_M_S,
+                first_vertical_speed_sigma_m_s: STILL_SPEED_SIGMA_M_S,
                 forward_speed_prior_m_s: (0.0, STILL_SPEED_SIGMA_M_S),
                 ..walk
             };

@@ -1,0 +1,135 @@
+//! Whether the user walks, from the hand's motion at the step frequency: shared by the
+//! trackers (which model a walking hand differently from a still one) and the discoverer
+//! (which places points in the frame of the walk).
+
+/// Whether the user walks, from the hand's motion at the step frequency, and the forward
+/// speed assumed while they do. The forward speed is not observable from the points (a level
+/// floor looks the same from anywhere) nor from an accelerometer (its integral drifts), so a
+/// walking user is taken to walk at [`WALK_SPEED_M_S`]: that removes most of the smear the walk
+/// puts on every vertical face and the distance it adds to every edge told late.
+///
+/// Walking is either of: the RMS over about a second of the pitch rate band-passed to about
+/// 0.5-3 Hz (the gait's pitch wobble; the sweep's own rate is slower, tremor faster), or, with
+/// an accelerometer, of the vertical acceleration low-passed to 3 Hz (the gait's bob; tremor's
+/// acceleration is faster).
+#[derive(Clone, Copy, Debug, PartialEq, Default)]
+pub struct GaitDetector {
+    last: Option<(f64, f64)>,
+    rate_fast: [f64; 2],
+    rate_slow: f64,
+    accel_low: [f64; 2],
+    energy_rate: f64,
+    energy_accel: f64,
+    /// How much of the energies' averages the samples so far fill (1 - exp(-elapsed / 1 s)):
+    /// dividing by it keeps a young average from reading low.
+    filled: f64,
+    /// Whether a young average is read as it is (see [`GaitDetector::quick`]).
+    quick: bool,
+    walking: bool,
+    levels: [f64; 2],
+}
+
+/// The forward speed of a walking user, m/s (the middle of 0.5-1.5 m/s).
+pub const WALK_SPEED_M_S: f64 = 1.0;
+/// Walking above this RMS vertical acceleration, m/s^2 ...
+const WALK_ACCEL_RMS_M_S2: f64 = 1.4;
+/// ... or above this RMS band-passed pitch rate, rad/s (pitch only).
+const WALK_PITCH_RATE_RMS_RAD_S: f64 = 0.32;
+/// Time constant of the two low-pass stages before both, seconds (a 3 Hz corner).
+const GAIT_LOW_PASS_S: f64 = 0.05;
+/// Time over which both energies are averaged, seconds (about two steps).
+const ENERGY_S: f64 = 1.0;
+/// Hysteresis of both: stop walking below this share of the threshold.
+const WALK_HYSTERESIS: f64 = 0.6;
+
+impl GaitDetector {
+    /// A detector that decides from its first samples (a young average is scaled up to what
+    /// it averages so far), so that a walk shows within half a second: for the trackers, whose
+    /// still model takes every bob for an edge. The default waits for its averages to fill
+    /// (about a second), so that a still hand's first noisy second is not taken for a walk:
+    /// for the discoverer, which moves every point by the walk it assumes.
+    pub fn quick() -> Self {
+        GaitDetector { quick: true, ..Default::default() }
+    }
+
+    /// Feed a sample's time, pitch and acceleration; returns the forward speed assumed, m/s.
+    pub fn update(&mut self, t_s: f64, pitch_rad: f64, accel_m_s2: Option<[f64; 2]>) -> f64 {
+        let Some((t0, p0)) = self.last.replace((t_s, pitch_rad)) else { return 0.0 };
+        let dt = t_s - t0;
+        if !(dt > 0.0 && dt < 0.5) {
+            return self.speed();
+        }
+        let k = |tau: f64| 1.0 - libm::exp(-dt / tau);
+        // Two low-pass stages keep tremor (6-12 Hz) out; the slow one removes the sweep's rate.
+        let rate = (pitch_rad - p0) / dt;
+        let lp = |x: &mut [f64; 2], v: f64, tau: f64| {
+            x[0] += k(tau) * (v - x[0]);
+            x[1] += k(tau) * (x[0] - x[1]);
+            x[1]
+        };
+        let fast = lp(&mut self.rate_fast, rate, GAIT_LOW_PASS_S);
+        self.rate_slow += k(0.3) * (fast - self.rate_slow);
+        let band = fast - self.rate_slow;
+        self.energy_rate += k(ENERGY_S) * (band * band - self.energy_rate);
+        self.filled += k(ENERGY_S) * (1.0 - self.filled);
+        let fill = if self.quick { self.filled } else { 1.0 };
+        let mut level = libm::sqrt(self.energy_rate / fill) / WALK_PITCH_RATE_RMS_RAD_S;
+        self.levels[0] = libm::sqrt(self.energy_rate / fill);
+        if let Some([_, up]) = accel_m_s2 {
+            let a = lp(&mut self.accel_low, up, GAIT_LOW_PASS_S);
+            self.energy_accel += k(ENERGY_S) * (a * a - self.energy_accel);
+            self.levels[1] = libm::sqrt(self.energy_accel / fill);
+            level = level.max(self.levels[1] / WALK_ACCEL_RMS_M_S2);
+        }
+        self.walking = if self.walking { level > WALK_HYSTERESIS } else { level > 1.0 };
+        self.speed()
+    }
+
+    /// The two gait measures: the band-passed pitch rate's RMS (rad/s) and the low-passed
+    /// vertical acceleration's RMS (m/s^2).
+    pub fn levels(&self) -> [f64; 2] {
+        self.levels
+    }
+
+    /// Whether the user walks.
+    pub fn walking(&self) -> bool {
+        self.walking
+    }
+
+    fn speed(&self) -> f64 {
+        if self.walking { WALK_SPEED_M_S } else { 0.0 }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Seconds until a hand bobbing `bob_m` (peak) at 1.9 Hz with `wobble_rad` of pitch wobble
+    /// is taken to walk, fed at `rate_hz` with the accelerometer or without; `None` if never
+    /// within 3 s.
+    fn seen_after(bob_m: f64, wobble_rad: f64, rate_hz: f64, accel: bool) -> Option<f64> {
+        let w = core::f64::consts::TAU * 1.9;
+        let mut g = GaitDetector::quick();
+        (0..(3.0 * rate_hz) as usize).find_map(|i| {
+            let t = i as f64 / rate_hz;
+            let pitch = -1.0 + 0.35 * t + wobble_rad * libm::sin(w * t + 0.4);
+            let a = accel.then(|| [0.0, -bob_m * w * w * libm::cos(w * t)]);
+            g.update(t, pitch, a);
+            g.walking().then_some(t)
+        })
+    }
+
+    #[test]
+    fn a_gait_is_seen_within_about_a_step_and_a_still_hand_is_not() {
+        // A young average is not read low: 2 cm of bob shows within half a second.
+        let t = seen_after(0.02, 0.0, 30.0, true).expect("bob");
+        // 2.4 deg RMS of pitch wobble (the traces' median), from the pitch alone.
+        assert!(t < 0.5, "{t}");
+        let t = seen_after(0.0, 0.06, 30.0, false).expect("wobble");
+        assert!(t < 0.7, "{t}");
+        // A steady sweep with no gait is never taken for one.
+        assert_eq!(seen_after(0.0, 0.0, 30.0, true), None);
+        assert_eq!(seen_after(0.0, 0.0, 100.0, false), None);
+    }
+}
