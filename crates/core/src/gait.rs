@@ -25,6 +25,8 @@ pub struct GaitDetector {
     filled: f64,
     /// Whether a young average is read as it is (see [`GaitDetector::quick`]).
     quick: bool,
+    /// The last time step and the filters' gains for it (samples mostly come at one rate).
+    gains: (f64, [f64; 3]),
     walking: bool,
     levels: [f64; 2],
 }
@@ -59,25 +61,29 @@ impl GaitDetector {
         if !(dt > 0.0 && dt < 0.5) {
             return self.speed();
         }
-        let k = |tau: f64| 1.0 - libm::exp(-dt / tau);
+        if dt != self.gains.0 {
+            let k = |tau: f64| 1.0 - libm::exp(-dt / tau);
+            self.gains = (dt, [k(GAIT_LOW_PASS_S), k(0.3), k(ENERGY_S)]);
+        }
+        let [k_low, k_slow, k_energy] = self.gains.1;
         // Two low-pass stages keep tremor (6-12 Hz) out; the slow one removes the sweep's rate.
         let rate = (pitch_rad - p0) / dt;
-        let lp = |x: &mut [f64; 2], v: f64, tau: f64| {
-            x[0] += k(tau) * (v - x[0]);
-            x[1] += k(tau) * (x[0] - x[1]);
+        let lp = |x: &mut [f64; 2], v: f64| {
+            x[0] += k_low * (v - x[0]);
+            x[1] += k_low * (x[0] - x[1]);
             x[1]
         };
-        let fast = lp(&mut self.rate_fast, rate, GAIT_LOW_PASS_S);
-        self.rate_slow += k(0.3) * (fast - self.rate_slow);
+        let fast = lp(&mut self.rate_fast, rate);
+        self.rate_slow += k_slow * (fast - self.rate_slow);
         let band = fast - self.rate_slow;
-        self.energy_rate += k(ENERGY_S) * (band * band - self.energy_rate);
-        self.filled += k(ENERGY_S) * (1.0 - self.filled);
+        self.energy_rate += k_energy * (band * band - self.energy_rate);
+        self.filled += k_energy * (1.0 - self.filled);
         let fill = if self.quick { self.filled } else { 1.0 };
         let mut level = libm::sqrt(self.energy_rate / fill) / WALK_PITCH_RATE_RMS_RAD_S;
         self.levels[0] = libm::sqrt(self.energy_rate / fill);
         if let Some([_, up]) = accel_m_s2 {
-            let a = lp(&mut self.accel_low, up, GAIT_LOW_PASS_S);
-            self.energy_accel += k(ENERGY_S) * (a * a - self.energy_accel);
+            let a = lp(&mut self.accel_low, up);
+            self.energy_accel += k_energy * (a * a - self.energy_accel);
             self.levels[1] = libm::sqrt(self.energy_accel / fill);
             level = level.max(self.levels[1] / WALK_ACCEL_RMS_M_S2);
         }

@@ -110,41 +110,28 @@ pub struct MovingPivot {
     check: Option<StartCheck>,
 }
 
-/// Readings of a new track the start check keeps.
+/// Readings of a new track over which its start is checked.
 const CHECK_SAMPLES: usize = 6;
+/// A start-check hypothesis this much less likely than the track is dropped, nats.
+const HOPELESS_NATS: f64 = 20.0;
 
-/// A reading kept for the start check.
-#[derive(Clone, Copy, Debug, PartialEq, Default)]
-struct Kept {
-    t_s: f64,
-    accel: Option<[f64; 2]>,
-    theta: f64,
-    z_m: f64,
-    r_m2: f64,
-}
+/// A hypothesis of the start check: a state, its covariance and the log-likelihood of the
+/// readings since the start under it.
+type Hypothesis = (Vector4<f64>, Matrix4<f64>, f64);
 
-/// The first readings of a track, kept to check its start: two readings close together fix a
-/// surface's direction poorly (a reading 3 sigma off turns a floor into a 30-degree slope), and
-/// on a steady sweep a wrong direction and a wrong vertical speed explain the readings that
-/// follow equally well, so a wrong start stays wrong. After each of the first readings the
-/// track is run again from its start as a floor and as a wall (the axis prior imposed), and the
-/// hypothesis that predicted the readings best (log-likelihood) is kept.
+/// The check of a new track's start: two readings close together fix a surface's direction
+/// poorly (a reading 3 sigma off turns a floor into a 30-degree slope), and on a steady sweep a
+/// wrong direction and a wrong vertical speed explain the readings that follow equally well, so
+/// a wrong start stays wrong. Beside the track, two hypotheses started from the start's second
+/// reading alone, a floor and a wall (within the axis prior, at the velocity observer's speed),
+/// follow the track's first readings; whenever one has predicted them better (log-likelihood)
+/// than the track, the track takes its state.
 #[derive(Clone, Copy, Debug, PartialEq)]
 struct StartCheck {
-    /// The start's state as [`MovingPivot::start`] left it (for the carried fourth state).
-    x: Vector4<f64>,
-    p: Matrix4<f64>,
-    t_s: f64,
-    accel: Option<[f64; 2]>,
-    /// The start's second reading: pitch, range and its variance.
-    theta: f64,
-    z_m: f64,
-    r_m2: f64,
-    /// The speed along a floor's and a wall's normal the velocity observer gave, with sigmas.
-    speeds: [(f64, f64); 2],
-    kept: [Kept; CHECK_SAMPLES],
+    hypotheses: [Option<Hypothesis>; 2],
+    /// Readings followed so far.
     n: usize,
-    /// Log-likelihood of the kept readings under the running track.
+    /// Log-likelihood of those readings under the track.
     ll: f64,
 }
 
@@ -161,8 +148,11 @@ struct Velocity {
     v: [f64; 2],
     sigma: [f64; 2],
     t_s: Option<f64>,
-    /// Time of the first sample, seconds.
-    t0_s: Option<f64>,
+    /// How much of the unknown speed at the first sample the leaked integral still holds.
+    unknown: f64,
+    /// The last time step and its two decays (the vertical leak, the forward memory): samples
+    /// mostly come at one rate, so the exponentials are computed once.
+    decay: (f64, f64, f64),
     /// The leaked integral of the vertical acceleration, m/s.
     leaked_m_s: f64,
     /// A floor track's vertical speed carried on: speed (m/s), its variance at the hand-over
@@ -186,7 +176,8 @@ impl Velocity {
             v: [cfg.forward_speed_prior_m_s.0, 0.0],
             sigma: [cfg.forward_speed_prior_m_s.1, cfg.vertical_speed_sigma_m_s],
             t_s: None,
-            t0_s: None,
+            unknown: 1.0,
+            decay: (0.0, 1.0, 1.0),
             leaked_m_s: 0.0,
             anchored: None,
         }
@@ -199,7 +190,6 @@ impl Velocity {
         }
         let dt = self.t_s.map_or(0.0, |t| (t_s - t).min(MAX_DT_S));
         self.t_s = Some(t_s);
-        let since = t_s - *self.t0_s.get_or_insert(t_s);
         // Only the vertical part is integrated: the forward part of the accelerometer carries the
         // surge (a centimetre) and its bias, which would wander without bound; the walking speed
         // itself only a wall shows.
@@ -207,11 +197,16 @@ impl Velocity {
             (Motion::Accel, Some(a)) => a[1],
             _ => 0.0,
         };
-        self.leaked_m_s = (self.leaked_m_s + up * dt) * libm::exp(-dt / VERTICAL_LEAK_S);
+        if dt != self.decay.0 {
+            self.decay = (dt, libm::exp(-dt / VERTICAL_LEAK_S), libm::exp(-dt / FORWARD_MEMORY_S));
+        }
+        let (_, leak, forget) = self.decay;
+        self.leaked_m_s = (self.leaked_m_s + up * dt) * leak;
+        self.unknown *= leak;
         // The leaked integral starts from an unknown speed, which leaks away with the integral's
         // own leak: until then the speed is as uncertain as the bob's.
         let steady = cfg.vertical_speed_sigma_m_s;
-        let unknown = cfg.first_vertical_speed_sigma_m_s.max(steady) * libm::exp(-since / VERTICAL_LEAK_S);
+        let unknown = cfg.first_vertical_speed_sigma_m_s.max(steady) * self.unknown;
         let leaked_var = steady * steady + unknown * unknown;
         // Without an accelerometer the unmodelled acceleration is the gait's; with one, what its
         // bias and noise leave.
@@ -230,7 +225,7 @@ impl Velocity {
             None => (self.leaked_m_s, libm::sqrt(leaked_var)),
         };
         // A learned forward speed is forgotten: it fades and its uncertainty grows back.
-        let k = libm::exp(-dt / FORWARD_MEMORY_S);
+        let k = forget;
         let (mean, sigma) = cfg.forward_speed_prior_m_s;
         self.v[0] = mean + (self.v[0] - mean) * k;
         self.sigma[0] = sigma - (sigma - self.sigma[0]) * k;
@@ -318,26 +313,33 @@ impl MovingPivot {
 
     /// The committed state propagated to the announced sample's time.
     fn propagate(&self, theta: f64) -> (Vector4<f64>, Matrix4<f64>) {
+        self.propagate_state(self.x, self.p, theta)
+    }
+
+    /// A state `x`, `p` at the committed time propagated to the announced sample's time.
+    fn propagate_state(
+        &self,
+        mut x: Vector4<f64>,
+        mut p: Matrix4<f64>,
+        theta: f64,
+    ) -> (Vector4<f64>, Matrix4<f64>) {
         let (t, accel) = self.next;
         let dt = (t - self.t_s).clamp(0.0, MAX_DT_S);
-        let (mut x, mut p) = (self.x, self.p);
-        let (s, c) = (libm::sin(x[0]), libm::cos(x[0]));
-        let mut f = Matrix4::identity();
-        f[(1, 2)] = dt;
+        // The transition is the identity but for rows 1 and 2: `rho` gains `f[1] psi + dt w +
+        // f[2] c`, `w` gains `f[3] psi + f[4] c` (kept sparse: this runs for every sample).
+        let mut f = [0.0f64; 5];
         let density = match (self.cfg.motion, accel) {
             (Motion::Accel, Some(a1)) => {
                 // Input: minus the acceleration along the normal, plus the bias state, taken as
                 // linear between the two samples (exact for a linear change).
                 let a0 = self.last_accel.unwrap_or(a1);
+                let (s, c) = libm::sincos(x[0]);
                 let along = |a: [f64; 2]| (-(c * a[0] + s * a[1]), s * a[0] - c * a[1]);
                 let ((u0, d0), (u1, d1)) = (along(a0), along(a1));
                 let (beta, dt2) = (x[3], dt * dt);
                 x[1] += x[2] * dt + dt2 * (u0 / 3.0 + u1 / 6.0) + 0.5 * dt2 * beta;
                 x[2] += dt * (0.5 * (u0 + u1) + beta);
-                f[(1, 0)] = dt2 * (d0 / 3.0 + d1 / 6.0);
-                f[(2, 0)] = dt * 0.5 * (d0 + d1);
-                f[(1, 3)] = 0.5 * dt * dt;
-                f[(2, 3)] = dt;
+                f = [0.0, dt2 * (d0 / 3.0 + d1 / 6.0), 0.5 * dt2, dt * 0.5 * (d0 + d1), dt];
                 self.cfg.accel_density_m2_s3
             }
             (Motion::Accel, None) => {
@@ -349,7 +351,7 @@ impl MovingPivot {
                 self.cfg.accel_density_m2_s3
             }
         };
-        p = f * p * f.transpose();
+        p = sandwich(&p, dt, &f);
         // White acceleration along the normal (continuous-time, integrated over dt).
         let q = density;
         p[(1, 1)] += q * dt * dt * dt / 3.0;
@@ -363,7 +365,7 @@ impl MovingPivot {
     /// Predicted range, its gradient in the state, and its derivative in pitch.
     fn observe(&self, x: &Vector4<f64>, theta: f64) -> Option<(f64, Vector4<f64>, f64)> {
         let d = theta - x[0];
-        let (s, c) = (libm::sin(d), libm::cos(d));
+        let (s, c) = libm::sincos(d);
         if c < MIN_COS || !(x[1] > 0.0) {
             return None;
         }
@@ -377,58 +379,108 @@ impl MovingPivot {
         Some((h, Vector4::new(-dh_dtheta, sec, 0.0, dc), dh_dtheta))
     }
 
-    /// Keep a reading of a new track and check its start (see [`StartCheck`]).
-    fn check_start(&mut self, kept: Kept, ll: f64) {
-        let Some(mut c) = self.check else { return };
-        c.kept[c.n] = kept;
-        c.n += 1;
-        c.ll += ll;
-        for (i, axis) in [-core::f64::consts::FRAC_PI_2, 0.0].into_iter().enumerate() {
-            if let Some((ll_axis, m)) = self.replay(&c, axis, c.speeds[i])
-                && ll_axis > c.ll
-            {
-                (self.x, self.p) = (m.x, m.p);
-                c.ll = ll_axis;
-            }
-        }
-        self.check = (c.n < CHECK_SAMPLES).then_some(c);
-    }
-
-    /// The track started again from the start's second reading alone as a surface along
-    /// `axis` (within the axis prior), moving at `speed` (and its sigma) along its normal: the
-    /// log-likelihood of the kept readings and the model after them.
-    fn replay(&self, c: &StartCheck, axis: f64, speed: (f64, f64)) -> Option<(f64, MovingPivot)> {
-        let mut m = *self;
-        m.check = None;
+    /// A start-check hypothesis: a surface along `axis` (within the axis prior) through the
+    /// reading `(theta, z, r)` alone, moving at `speed` (mean, sigma) along its normal.
+    fn hypothesis(
+        &self,
+        axis: f64,
+        speed: (f64, f64),
+        reading: (f64, f64, f64),
+        carried_var: f64,
+    ) -> Option<Hypothesis> {
+        let (theta, z_m, r_m2) = reading;
         let sigma = self.cfg.axis_prior_sigma_rad;
-        let a = self.offset(&c.x);
-        let (sn, cs) = (libm::sin(c.theta - axis), libm::cos(c.theta - axis));
-        if cs < MIN_COS {
+        let (sn, cs) = libm::sincos(theta - axis);
+        if cs < MIN_COS || !(sigma > 0.0) {
             return None;
         }
-        let reach = c.z_m + a;
+        let reach = z_m + self.offset(&self.x);
         let mut p = Matrix4::zeros();
         p[(0, 0)] = sigma * sigma;
         p[(0, 1)] = sigma * sigma * reach * sn;
         p[(1, 0)] = p[(0, 1)];
-        p[(1, 1)] = cs * cs * c.r_m2 + (reach * sn) * (reach * sn) * sigma * sigma;
+        p[(1, 1)] = cs * cs * r_m2 + (reach * sn) * (reach * sn) * sigma * sigma;
         p[(2, 2)] = speed.1 * speed.1;
-        p[(3, 3)] = c.p[(3, 3)];
+        p[(3, 3)] = carried_var;
         if self.cfg.motion == Motion::Gait {
-            p[(1, 3)] = cs * c.p[(3, 3)];
+            // The offset moves the reading's point along its beam.
+            p[(1, 3)] = cs * carried_var;
             p[(3, 1)] = p[(1, 3)];
-            p[(1, 1)] += cs * cs * c.p[(3, 3)];
+            p[(1, 1)] += cs * cs * carried_var;
         }
-        m.x = Vector4::new(axis, reach * cs, speed.0, c.x[3]);
-        (m.p, m.t_s, m.last_accel, m.last_theta) = (p, c.t_s, c.accel, c.theta);
-        let mut ll = 0.0;
-        for k in &c.kept[..c.n] {
-            m.next = (k.t_s, k.accel);
-            let pred = m.predict(Some(k.theta))?;
-            ll += log_likelihood(k.z_m - pred.range_m, pred.variance_m2 + k.r_m2);
-            m.correct(k.z_m, k.r_m2);
+        Some((Vector4::new(axis, reach * cs, speed.0, self.x[3]), p, 0.0))
+    }
+
+    /// Follow the start check's hypotheses to the announced sample, with its reading `(z, r)`
+    /// at pitch `theta` or without one (see [`StartCheck`]); `ll` is the reading's
+    /// log-likelihood under the track. Returns the state the track should take, if a
+    /// hypothesis has now predicted the readings better. Called before the committed time
+    /// advances.
+    fn check_start(&mut self, theta: f64, reading: Option<(f64, f64)>, ll: f64) -> Option<Hypothesis> {
+        let mut c = self.check?;
+        let mut best: Option<Hypothesis> = None;
+        let track_ll = c.ll + ll;
+        for h in c.hypotheses.iter_mut() {
+            *h = h.and_then(|(x, p, hll)| {
+                let (x, p) = self.propagate_state(x, p, theta);
+                let Some((z, r)) = reading else { return Some((x, p, hll)) };
+                let (hz, grad, dtheta) = self.observe(&x, theta)?;
+                let s = (grad.transpose() * p * grad)[0]
+                    + dtheta * dtheta * self.cfg.pitch_sigma_rad * self.cfg.pitch_sigma_rad
+                    + r;
+                let ph = p * grad;
+                let k = ph / s;
+                let pu = p - k * ph.transpose();
+                Some((x + k * (z - hz), 0.5 * (pu + pu.transpose()), hll + log_likelihood(z - hz, s)))
+            });
+            if let Some(cand) = *h
+                && reading.is_some()
+                && cand.2 > best.map_or(track_ll, |b| b.2)
+            {
+                best = Some(cand);
+            }
         }
-        Some((ll, m))
+        if reading.is_some() {
+            c.n += 1;
+            c.ll = best.map_or(track_ll, |b| b.2);
+            // A hypothesis this far behind does not catch up in a few readings.
+            for h in c.hypotheses.iter_mut() {
+                if h.is_some_and(|(_, _, hll)| hll < c.ll - HOPELESS_NATS) {
+                    *h = None;
+                }
+            }
+        }
+        self.check = (c.n < CHECK_SAMPLES).then_some(c);
+        best
+    }
+
+    /// Correct the last prediction with its reading; returns the reading's pitch (`None`
+    /// without a prediction).
+    fn update(&mut self, z_m: f64, r_m2: f64) -> Option<f64> {
+        let Pending { x, p, grad, h, theta, var } = self.pending.take()?;
+        let adopt = if self.check.is_some() {
+            self.check_start(theta, Some((z_m, r_m2)), log_likelihood(z_m - h, var + r_m2))
+        } else {
+            None
+        };
+        let ph = p * grad;
+        let s = grad.dot(&ph) + r_m2;
+        let k = ph / s;
+        self.x = x + k * (z_m - h);
+        let p = p - k * ph.transpose();
+        self.p = 0.5 * (p + p.transpose());
+        if let Some((x, p, _)) = adopt {
+            (self.x, self.p) = (x, p);
+        }
+        self.t_s = self.next.0;
+        self.last_accel = self.next.1;
+        self.last_theta = theta;
+        Some(theta)
+    }
+
+    /// The filtered range at pitch `theta`.
+    fn filtered(&self, theta: f64) -> Option<f64> {
+        self.observe(&self.x, theta).map(|o| o.0)
     }
 
     /// Pull a new surface's direction towards the nearest axis (floor, wall, ceiling) when it is
@@ -513,16 +565,11 @@ impl MovingPivot {
         self.t_s = self.next.0;
         self.last_accel = self.next.1;
         self.last_theta = theta;
+        let carried_var = self.p[(3, 3)];
+        let speeds = [self.vel.along((0.0, -1.0)), self.vel.along((1.0, 0.0))];
+        let hyp = |i: usize, axis: f64| self.hypothesis(axis, speeds[i], (theta, z_m, r_m2), carried_var);
         self.check = Some(StartCheck {
-            x: self.x,
-            p: self.p,
-            t_s: self.t_s,
-            accel: self.last_accel,
-            theta,
-            z_m,
-            r_m2,
-            speeds: [self.vel.along((0.0, -1.0)), self.vel.along((1.0, 0.0))],
-            kept: [Kept::default(); CHECK_SAMPLES],
+            hypotheses: [hyp(0, -core::f64::consts::FRAC_PI_2), hyp(1, 0.0)],
             n: 0,
             ll: 0.0,
         });
@@ -588,25 +635,16 @@ impl PlaneModel for MovingPivot {
     }
 
     fn correct(&mut self, z_m: f64, r_m2: f64) -> f64 {
-        let Some(Pending { x, p, grad, h, theta, var }) = self.pending.take() else { return z_m };
-        let ll = log_likelihood(z_m - h, var + r_m2);
-        let ph = p * grad;
-        let s = grad.dot(&ph) + r_m2;
-        let k = ph / s;
-        self.x = x + k * (z_m - h);
-        let p = p - k * ph.transpose();
-        self.p = 0.5 * (p + p.transpose());
-        self.t_s = self.next.0;
-        self.last_accel = self.next.1;
-        self.last_theta = theta;
-        let kept = Kept { t_s: self.next.0, accel: self.next.1, theta, z_m, r_m2 };
-        self.check_start(kept, ll);
-        self.observe(&self.x, theta).map_or(z_m, |o| o.0)
+        match self.update(z_m, r_m2) {
+            Some(theta) => self.filtered(theta).unwrap_or(z_m),
+            None => z_m,
+        }
     }
 
     fn coast(&mut self) {
         // The time advanced without a reading: keep the propagated state.
         if let Some(pd) = self.pending.take() {
+            self.check_start(pd.theta, None, 0.0);
             self.x = pd.x;
             self.p = pd.p;
             self.t_s = self.next.0;
@@ -687,16 +725,25 @@ impl GaitBank {
     }
 }
 
+/// `F p F^T` for the moving-pivot transition `F` (see [`MovingPivot::propagate_state`]):
+/// identity rows 0 and 3; row 1 `[f1, 1, dt, f2]`, row 2 `[f3, 0, 1, f4]`.
+fn sandwich(p: &Matrix4<f64>, dt: f64, f: &[f64; 5]) -> Matrix4<f64> {
+    let mut fp = *p;
+    for j in 0..4 {
+        fp[(1, j)] = p[(1, j)] + f[1] * p[(0, j)] + dt * p[(2, j)] + f[2] * p[(3, j)];
+        fp[(2, j)] = p[(2, j)] + f[3] * p[(0, j)] + f[4] * p[(3, j)];
+    }
+    let mut out = fp;
+    for i in 0..4 {
+        out[(i, 1)] = fp[(i, 1)] + f[1] * fp[(i, 0)] + dt * fp[(i, 2)] + f[2] * fp[(i, 3)];
+        out[(i, 2)] = fp[(i, 2)] + f[3] * fp[(i, 0)] + f[4] * fp[(i, 3)];
+    }
+    out
+}
+
 /// Log-likelihood of an innovation `e` of variance `s` (without the constant).
 fn log_likelihood(e: f64, s: f64) -> f64 {
     -0.5 * (e * e / s + libm::log(s))
-}
-
-/// Gaussian likelihood of `z` for a prediction plus observation variance `r`.
-fn likelihood(p: &Prediction, z: f64, r: f64) -> f64 {
-    let s = p.variance_m2 + r;
-    let e = z - p.range_m;
-    libm::exp(-0.5 * e * e / s) / libm::sqrt(s)
 }
 
 impl PlaneModel for GaitBank {
@@ -730,29 +777,30 @@ impl PlaneModel for GaitBank {
         let prior = self.prior();
         let Some((a, b)) = self.pending.take() else { return z_m };
         if let (Some(a), Some(b)) = (a, b) {
-            let (ls, lw) = (likelihood(&a, z_m, r_m2), likelihood(&b, z_m, r_m2));
-            let num = prior * lw;
-            let den = num + (1.0 - prior) * ls;
+            // Bayes' rule in odds: p = 1 / (1 + (1 - prior) / prior * l_still / l_walk).
+            let (ss, sw) = (a.variance_m2 + r_m2, b.variance_m2 + r_m2);
+            let (es, ew) = (z_m - a.range_m, z_m - b.range_m);
+            // ln(l_still / l_walk), one logarithm for the two.
+            let log_ratio = -0.5 * (es * es / ss - ew * ew / sw + libm::log(ss / sw));
+            let odds_still = (1.0 - prior) / prior * libm::exp(log_ratio.min(700.0));
             // Keep both hypotheses alive: a probability never quite reaches 0 or 1.
-            self.p_walk = if den > 0.0 { (num / den).clamp(0.01, 0.99) } else { prior };
+            self.p_walk = (1.0 / (1.0 + odds_still)).clamp(0.01, 0.99);
         }
         // A gait in the hand's motion settles it: the still model would take every bob for an
         // edge.
         if self.gait.walking() {
             self.p_walk = self.p_walk.max(WALKING_SEEN);
         }
-        let fs = if a.is_some() { Some(self.still.correct(z_m, r_m2)) } else { None };
-        let fw = if b.is_some() { Some(self.walk.correct(z_m, r_m2)) } else { None };
-        match (fs, fw) {
-            (Some(s), Some(w)) => {
-                if self.p_walk > WALK_DECIDES {
-                    w
-                } else {
-                    s
-                }
-            }
-            (s, w) => s.or(w).unwrap_or(z_m),
-        }
+        let ts = if a.is_some() { self.still.update(z_m, r_m2) } else { None };
+        let tw = if b.is_some() { self.walk.update(z_m, r_m2) } else { None };
+        // Only the deciding model's filtered range is wanted.
+        let filtered = match (ts, tw) {
+            (Some(_), Some(t)) if self.p_walk > WALK_DECIDES => self.walk.filtered(t),
+            (Some(t), _) => self.still.filtered(t),
+            (None, Some(t)) => self.walk.filtered(t),
+            (None, None) => None,
+        };
+        filtered.unwrap_or(z_m)
     }
 
     fn coast(&mut self) {
@@ -957,6 +1005,17 @@ mod tests {
         v.advance(0.1, Some([0.0, 2.0]), &c);
         assert!((v.v[1] - 0.5).abs() < 1e-9, "{}", v.v[1]);
         assert!(v.sigma[1] > 0.01 && v.sigma[1] < c.vertical_speed_sigma_m_s);
+    }
+
+    #[test]
+    fn the_sparse_transition_matches_the_full_product() {
+        let mut p = Matrix4::from_fn(|i, j| 0.1 * (i + 2 * j) as f64 + if i == j { 1.0 } else { 0.0 });
+        p = p * p.transpose();
+        let (dt, f) = (0.033, [0.0, 0.01, 0.0005, 0.02, 0.033]);
+        let mut full = Matrix4::identity();
+        (full[(1, 0)], full[(1, 2)], full[(1, 3)], full[(2, 0)], full[(2, 3)]) = (f[1], dt, f[2], f[3], f[4]);
+        let want = full * p * full.transpose();
+        assert!((sandwich(&p, dt, &f) - want).abs().max() < 1e-12);
     }
 
     #[test]
