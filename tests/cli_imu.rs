@@ -165,11 +165,13 @@ fn replays_exactly(r: &Run) {
 }
 
 #[test]
-fn tfluna_and_bno08x_rvc_find_the_curb_with_the_known_angle() {
+fn tfluna_and_bno08x_rvc_find_the_curb_with_the_pitch_and_the_acceleration() {
     let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     let r = run(3.2, |_| Imu::Good);
     let err = String::from_utf8_lossy(&r.out.stderr);
     assert!(r.out.status.success(), "{err}");
+    // The IMU reports the acceleration too: `auto` runs the tracker that follows a walking hand.
+    assert!(err.contains("tracker: pitch-accel (auto"), "{err}");
     assert!(imu_faults(&r).is_empty(), "no IMU fault: {err}");
     let samples: Vec<_> = r.records.iter().filter(|x| kind(x) == "sample").collect();
     assert!(samples.len() > 200, "{} samples", samples.len());

@@ -393,7 +393,7 @@ fn qemu_firmware_runs_the_pipelines_tracker_for_a_lidar_without_imu() {
     // tracker setting at its default.
     let mut c = vcane_pipeline::Config::default();
     c.tracker.noise = "const:0.01,0.005".into();
-    let host = c.tracker(false).unwrap();
+    let host = c.tracker(false, false).unwrap();
     let fw = tuned::tracker(&settings::range_only());
     assert_eq!(host.config(), fw.config());
     assert_eq!(host.model(), fw.model());
@@ -504,7 +504,9 @@ fn pipeline_config() -> vcane_pipeline::Config {
 /// The host's features for a session with an IMU: the joined samples through the pipeline's
 /// processing stage; `(index over all samples, kind)`.
 fn host_features_with_imu(joined: &[SessionRecord]) -> Vec<(u64, String)> {
-    let (features, _) = vcane_pipeline::process_offline(&pipeline_config(), true, joined).unwrap();
+    // The firmware runs the known-angle tracker (the pitch-and-acceleration bank costs about
+    // nine times as much), so the host is asked for it, not for `auto`'s choice with an IMU.
+    let (features, _) = vcane_pipeline::process_offline(&pipeline_config(), true, false, joined).unwrap();
     let times: Vec<f64> = joined
         .iter()
         .filter_map(|r| match r {
@@ -723,7 +725,7 @@ fn qemu_firmware_joins_the_imu_as_the_pipeline_does() {
         assert_eq!(a.stamp(index, t).to_bits(), b.stamp(index, t).to_bits());
     }
     // With the IMU, `vcane run` (model auto) runs the known-angle tracker.
-    let host = pipeline_config().tracker(true).unwrap();
+    let host = pipeline_config().tracker(true, false).unwrap();
     let fw = tuned::tracker(&settings::with_imu());
     assert_eq!(host.config(), fw.config());
     assert_eq!(host.model(), fw.model());

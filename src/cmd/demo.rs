@@ -253,7 +253,8 @@ pub fn run(a: DemoArgs) -> Result<()> {
             _ => None,
         })
         .collect();
-    let mut tracker = config.tracker(true).map_err(anyhow::Error::msg)?;
+    let has_accel = samples.iter().any(|s| s.accel_m_s2.is_some());
+    let mut tracker = config.tracker(true, has_accel).map_err(anyhow::Error::msg)?;
     let noise = config.observation_noise().map_err(anyhow::Error::msg)?;
     let mut discovery = Discovery::new(config.tracker.offset_forward_m, noise);
     let filtered: Vec<Option<f64>> = samples

@@ -7,6 +7,7 @@ use std::sync::atomic::{AtomicBool, AtomicUsize};
 
 use anyhow::{Context, Result, bail};
 use clap::Args;
+use vcane_core::track::tuned::ModelKind;
 use vcane_io::session::{Part, Record, read_session};
 use vcane_pipeline::source::SourceOptions;
 use vcane_pipeline::validate::limits;
@@ -198,6 +199,15 @@ pub fn run(a: RunArgs) -> Result<()> {
     let noise_model =
         config.settle_noise(a.noise.as_deref(), source.default_noise()).map_err(anyhow::Error::msg)?;
     eprintln!("noise model: {noise_model}");
+    let has_pitch = source.has_pitch();
+    let (model, _) = config.model(has_pitch, has_pitch && source.has_accel());
+    let why = match (config.tracker.model.as_str(), model) {
+        ("auto", ModelKind::PitchAccel) => " (auto: the samples carry the pitch and the acceleration)",
+        ("auto", ModelKind::KnownAngle) => " (auto: the samples carry the pitch)",
+        ("auto", _) => " (auto: range only)",
+        _ => "",
+    };
+    eprintln!("tracker: {}{why}", model.name());
     let ro = RunOptions {
         duration_s: a.duration_s,
         fault_timeout_s: a.fault_timeout_ms as f64 / 1000.0,
@@ -258,8 +268,13 @@ pub fn replay(a: ReplayArgs) -> Result<()> {
         matches!(r, Record::Sample { pitch_rad: Some(_), .. })
             || matches!(r, Record::Fault { sensor: Some(s), .. } if Part::of(Some(s)) == Part::Imu)
     });
-    let (feats, cues) =
-        vcane_pipeline::process_offline(&config, has_pitch, &s.records).map_err(anyhow::Error::msg)?;
+    let has_accel = has_pitch
+        && s.records.iter().any(|r| {
+            matches!(r, Record::Sample { accel_m_s2: Some(_), .. })
+                || matches!(r, Record::Fault { sensor: Some(s), .. } if Part::of(Some(s)) == Part::Imu)
+        });
+    let (feats, cues) = vcane_pipeline::process_offline(&config, has_pitch, has_accel, &s.records)
+        .map_err(anyhow::Error::msg)?;
     let rec_feats: Vec<_> = s
         .records
         .iter()

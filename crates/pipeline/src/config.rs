@@ -4,7 +4,9 @@
 //!
 //! ```toml
 //! [tracker]
-//! model = "auto"            # auto | known-angle | range-only | gamma-free
+//! model = "auto"            # auto (pitch-accel with pitch and acceleration, known-angle
+//!                           # with pitch, else range-only) | pitch-accel | pitch-gait |
+//!                           # known-angle | range-only | gamma-free
 //! rule = "confirm"          # confirm | paper
 //! # gate = 0.985            # gate probability; default per model: 0.985 known-angle,
 //!                           # 0.999 range-only and gamma-free, 0.99 with the paper's rule
@@ -403,17 +405,26 @@ impl Config {
         Ok(vcane_core::discover::HazardFinder::new(cfg, self.observation_noise()?))
     }
 
-    /// The tracker, for a source that does (`has_pitch`) or does not give pitch.
-    pub fn tracker(&self, has_pitch: bool) -> Result<Tracker<AnyModel>, ConfigError> {
+    /// The tracker's model and its process noise for a source that does (`has_pitch`) or does
+    /// not give pitch, and with pitch, the acceleration (`has_accel`): `auto` is then the
+    /// tracker that follows a walking hand with its acceleration, else the known-angle one.
+    pub fn model(&self, has_pitch: bool, has_accel: bool) -> (ModelKind, f64) {
         let t = &self.tracker;
-        let noise = self.observation_noise()?;
-        let (model, process_noise) = match (t.model.as_str(), has_pitch) {
+        match (t.model.as_str(), has_pitch) {
+            ("auto", true) if has_accel => (ModelKind::PitchAccel, tuned::PLANE_NOISE),
             ("known-angle", _) | ("auto", true) => (ModelKind::KnownAngle, tuned::PLANE_NOISE),
             ("pitch-gait", _) => (ModelKind::PitchGait, tuned::PLANE_NOISE),
             ("pitch-accel", _) => (ModelKind::PitchAccel, tuned::PLANE_NOISE),
             ("gamma-free", _) => (ModelKind::GammaFree, 0.3),
             _ => (ModelKind::RangeOnly, t.tremor_deg.to_radians()),
-        };
+        }
+    }
+
+    /// The tracker (see [`Config::model`]).
+    pub fn tracker(&self, has_pitch: bool, has_accel: bool) -> Result<Tracker<AnyModel>, ConfigError> {
+        let t = &self.tracker;
+        let noise = self.observation_noise()?;
+        let (model, process_noise) = self.model(has_pitch, has_accel);
         let rule = if t.rule == "paper" { DecisionRule::FirstFailure } else { DecisionRule::Confirm };
         Ok(tuned::tracker(&tuned::Settings {
             model,

@@ -397,6 +397,10 @@ impl Source for WithImu {
     fn has_pitch(&self) -> bool {
         true
     }
+    fn has_accel(&self) -> bool {
+        // UART-RVC reports the acceleration with every angle.
+        true
+    }
     fn epoch(&self) -> Option<Instant> {
         self.inner.epoch()
     }

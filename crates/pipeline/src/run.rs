@@ -262,13 +262,15 @@ fn latency(stage: &str, h: &Histogram) -> Latency {
     }
 }
 
-/// Replace the tracker by the configured one with or without the pointing angle (a new track).
+/// Replace the tracker by the configured one with or without the pointing angle and the
+/// acceleration (a new track).
 fn switch_tracker(
     tracker: &mut vcane_core::track::Tracker<vcane_core::track::AnyModel>,
     config: &Config,
     with_pitch: bool,
+    with_accel: bool,
 ) -> Result<(), crate::config::ConfigError> {
-    *tracker = config.tracker(with_pitch)?;
+    *tracker = config.tracker(with_pitch, with_accel)?;
     Ok(())
 }
 
@@ -424,9 +426,10 @@ pub type Outputs = (Vec<Feature>, Vec<(f64, Event)>);
 pub fn process_offline(
     config: &Config,
     has_pitch: bool,
+    has_accel: bool,
     inputs: &[Record],
 ) -> Result<Outputs, crate::config::ConfigError> {
-    let mut tracker = config.tracker(has_pitch)?;
+    let mut tracker = config.tracker(has_pitch, has_accel)?;
     let mut finder = config.hazard_finder()?;
     let (mut feats, mut cues) = (Vec::new(), Vec::new());
     let mut last_t: Option<f64> = None;
@@ -441,10 +444,12 @@ pub fn process_offline(
             Record::Fault { t_s, sensor: Some(_), .. } => {
                 cues.push((*t_s, Event::Fault));
                 if has_pitch {
-                    tracker = config.tracker(false)?;
+                    tracker = config.tracker(false, false)?;
                 }
             }
-            Record::Recovered { sensor: Some(_), .. } if has_pitch => tracker = config.tracker(true)?,
+            Record::Recovered { sensor: Some(_), .. } if has_pitch => {
+                tracker = config.tracker(true, has_accel)?
+            }
             Record::Sample { t_s, range_m, pitch_rad, accel_m_s2 } => {
                 last_t = Some(*t_s);
                 let s = RangeSample {
@@ -484,8 +489,9 @@ pub fn run(
     let live = source.live();
     let drop_oldest = source.drops_when_behind();
     let has_pitch = source.has_pitch();
+    let has_accel = has_pitch && source.has_accel();
     let mut report = RunReport::default();
-    let mut tracker = match config.tracker(has_pitch) {
+    let mut tracker = match config.tracker(has_pitch, has_accel) {
         Ok(t) => t,
         Err(e) => {
             report.error = Some(e.to_string());
@@ -626,7 +632,7 @@ pub fn run(
                 send(t, Msg::Trigger(Event::Fault));
                 if pitch_ok {
                     pitch_ok = false;
-                    if let Err(e) = switch_tracker(&mut tracker, config, false) {
+                    if let Err(e) = switch_tracker(&mut tracker, config, false, false) {
                         report.error.get_or_insert(e.to_string());
                         break;
                     }
@@ -638,7 +644,7 @@ pub fn run(
                 send(t, Msg::Recovered);
                 if has_pitch && !pitch_ok {
                     pitch_ok = true;
-                    if let Err(e) = switch_tracker(&mut tracker, config, true) {
+                    if let Err(e) = switch_tracker(&mut tracker, config, true, has_accel) {
                         report.error.get_or_insert(e.to_string());
                         break;
                     }

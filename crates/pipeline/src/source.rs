@@ -168,6 +168,11 @@ pub trait Source: Send {
     }
     /// Whether samples carry a pitch.
     fn has_pitch(&self) -> bool;
+    /// Whether samples carry the optical centre's acceleration (an IMU that reports it): the
+    /// `auto` tracker is then the one that follows a walking hand with it.
+    fn has_accel(&self) -> bool {
+        false
+    }
     /// For a live source, the instant its sample clock reads zero (so that a second sensor can
     /// be put on the same clock); `None` for offline sources.
     fn epoch(&self) -> Option<Instant> {
@@ -187,13 +192,15 @@ pub trait Source: Send {
 pub struct VecSource {
     samples: std::vec::IntoIter<RangeSample>,
     has_pitch: bool,
+    has_accel: bool,
     noise: Option<DefaultNoise>,
 }
 
 impl VecSource {
     /// A source over `samples`.
     pub fn new(samples: Vec<RangeSample>, has_pitch: bool) -> Self {
-        VecSource { samples: samples.into_iter(), has_pitch, noise: None }
+        let has_accel = has_pitch && samples.iter().any(|s| s.accel_m_s2.is_some());
+        VecSource { samples: samples.into_iter(), has_pitch, has_accel, noise: None }
     }
 
     /// The same, with the noise model its samples follow.
@@ -209,6 +216,9 @@ impl Source for VecSource {
     }
     fn has_pitch(&self) -> bool {
         self.has_pitch
+    }
+    fn has_accel(&self) -> bool {
+        self.has_accel
     }
     fn default_noise(&self) -> Option<DefaultNoise> {
         self.noise.clone()

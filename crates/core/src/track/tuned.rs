@@ -25,6 +25,17 @@ pub enum ModelKind {
 }
 
 impl ModelKind {
+    /// The name used on the command line and in configurations.
+    pub fn name(self) -> &'static str {
+        match self {
+            ModelKind::GammaFree => "gamma-free",
+            ModelKind::KnownAngle => "known-angle",
+            ModelKind::RangeOnly => "range-only",
+            ModelKind::PitchAccel => "pitch-accel",
+            ModelKind::PitchGait => "pitch-gait",
+        }
+    }
+
     /// Whether the model needs the pitch of every sample.
     pub fn needs_pitch(self) -> bool {
         matches!(self, ModelKind::KnownAngle | ModelKind::PitchAccel | ModelKind::PitchGait)
