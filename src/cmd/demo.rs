@@ -120,7 +120,7 @@ pub fn run(a: DemoArgs) -> Result<()> {
     let scene = vcane_sim::library::builtin("walk-curb-stairs")?;
     println!("vcane demo: {}", scene.description);
     // The device and its self-calibration.
-    let (cfg, fitted) = vcane_pipeline::calibration::simulated_device(a.seed).map_err(anyhow::Error::msg)?;
+    let (cfg, fitted) = vcane_pipeline::calibration::simulated_device(a.seed)?;
     let calib = fitted.calibration;
     let device = cfg.device;
     let line = true_line(&device);

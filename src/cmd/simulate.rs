@@ -99,12 +99,11 @@ pub fn run(a: SimulateArgs) -> Result<()> {
         vcane_sim::sequence::render_walls(&cfg, &distances, a.frames_each as usize, |f| {
             let file = format!("frame{:06}.pgm", f.index);
             write_pgm(&a.out.join(&file), &Frame { width: w, height: h, data: f.image.to_vec() })
-                .map_err(|e| format!("cannot write {}: {e}", a.out.join(&file).display()))?;
+                .with_context(|| format!("cannot write {}", a.out.join(&file).display()))?;
             csv += &format!("{file},{}\n", f.true_range_m.unwrap_or(0.0));
             n += 1;
-            Ok(())
-        })
-        .map_err(anyhow::Error::msg)?;
+            Ok::<(), anyhow::Error>(())
+        })?;
         vcane_io::write_atomic(&a.out.join("distances.csv"), csv.as_bytes())?;
         eprintln!(
             "calibration set: {n} frames at {} distances written to {}",
@@ -118,7 +117,7 @@ pub fn run(a: SimulateArgs) -> Result<()> {
     render_sequence(&setup.scene, &profile, &cfg, setup.sampling.rate_hz, |f| {
         let file = format!("frame{:06}.pgm", f.index);
         write_pgm(&a.out.join(&file), &Frame { width: w, height: h, data: f.image.to_vec() })
-            .map_err(|e| format!("cannot write {}: {e}", a.out.join(&file).display()))?;
+            .with_context(|| format!("cannot write {}", a.out.join(&file).display()))?;
         frames.push(FrameInfo {
             file,
             t_s: f.t_s,
@@ -128,9 +127,8 @@ pub fn run(a: SimulateArgs) -> Result<()> {
             true_range_m: f.true_range_m,
         });
         bar.inc(1);
-        Ok(())
-    })
-    .map_err(anyhow::Error::msg)?;
+        Ok::<(), anyhow::Error>(())
+    })?;
     bar.finish_and_clear();
     let seq = Sequence {
         rate_hz: setup.sampling.rate_hz,

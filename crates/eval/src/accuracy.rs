@@ -5,6 +5,7 @@
 //! errors with the matched-filter detector and with the brightest-pixel reference, on frames of
 //! which about a fifth hold a distractor (highlights and lamps, some brighter than the spot).
 
+use crate::error::EvalError;
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::Serialize;
@@ -153,7 +154,7 @@ fn random_wall(rng: &mut ChaCha8Rng) -> Wall {
 }
 
 /// Run the report.
-pub fn run(cfg: &AccuracyConfig) -> Result<AccuracyReport, String> {
+pub fn run(cfg: &AccuracyConfig) -> Result<AccuracyReport, EvalError> {
     let sensor = Sensor::PROTOTYPE;
     let dev = Device::misaligned(sensor, cfg.device_seed);
     let (w, h) = (dev.camera.width, dev.camera.height);
@@ -180,7 +181,7 @@ pub fn run(cfg: &AccuracyConfig) -> Result<AccuracyReport, String> {
             let mut s = spec(Some(r), &wall, e, Some((0, h)));
             s.distractors = field.next(w, h, true_line, 0.0);
             render(&dev, &s, &mut rng, &mut img);
-            let view = GrayView::packed(&img, w, h).map_err(|e| e.to_string())?;
+            let view = GrayView::packed(&img, w, h).map_err(|e| EvalError::Frame(e.to_string()))?;
             if let Some(d) = det.detect_anywhere(&view) {
                 let line = EpipolarLine::horizontal(w, d.y_px);
                 let st = det.detect(&view, &line).stats;
@@ -190,12 +191,13 @@ pub fn run(cfg: &AccuracyConfig) -> Result<AccuracyReport, String> {
         let mut s = spec(Some(r), &wall, e, None);
         s.distractors = field.next(w, h, true_line, 0.0);
         render(&dev, &s, &mut rng, &mut img);
-        let view = GrayView::packed(&img, w, h).map_err(|e| e.to_string())?;
+        let view = GrayView::packed(&img, w, h).map_err(|e| EvalError::Frame(e.to_string()))?;
         if let Some(d) = det.detect_anywhere(&view) {
             pts.push((d.x_px, d.y_px));
         }
     }
-    let fit = fit_epipolar_line(&pts, 1.5, (cx, cy)).map_err(|e| format!("epipolar calibration: {e}"))?;
+    let fit = fit_epipolar_line(&pts, 1.5, (cx, cy))
+        .map_err(|e| EvalError::Calibration { stage: "epipolar", message: e.to_string() })?;
     let line = fit.line;
     // 2. Range model from frames at known distances (median of a few frames each).
     let mut known = Vec::new();
@@ -209,7 +211,7 @@ pub fn run(cfg: &AccuracyConfig) -> Result<AccuracyReport, String> {
             let yl = line.y_at(cx).round() as usize;
             let s = spec(Some(r), &wall, e, Some((yl.saturating_sub(40), (yl + 40).min(h))));
             render(&dev, &s, &mut rng, &mut img);
-            let view = GrayView::packed(&img, w, h).map_err(|e| e.to_string())?;
+            let view = GrayView::packed(&img, w, h).map_err(|e| EvalError::Frame(e.to_string()))?;
             let res = det.detect(&view, &line);
             e = next_exposure(e, &res.stats, &lim);
             if k >= 4
@@ -226,10 +228,11 @@ pub fn run(cfg: &AccuracyConfig) -> Result<AccuracyReport, String> {
             known.push((mid.iter().sum::<f64>() / mid.len() as f64, r));
         }
     }
-    let rfit = fit_range_model(&known, sensor).map_err(|e| format!("range calibration: {e}"))?;
+    let rfit = fit_range_model(&known, sensor)
+        .map_err(|e| EvalError::Calibration { stage: "range", message: e.to_string() })?;
     let model = rfit.model;
     // 3. Measurements, one thread per distance.
-    let results: Vec<Result<DistanceResult, String>> = std::thread::scope(|sc| {
+    let results: Vec<Result<DistanceResult, EvalError>> = std::thread::scope(|sc| {
         let handles: Vec<_> = cfg
             .distances_m
             .iter()
@@ -239,7 +242,11 @@ pub fn run(cfg: &AccuracyConfig) -> Result<AccuracyReport, String> {
                 sc.spawn(move || measure(dev, &line, &model, r, cfg, cfg.seed.wrapping_add(100 + i as u64)))
             })
             .collect();
-        handles.into_iter().map(|h| h.join().unwrap_or_else(|_| Err("worker panicked".into()))).collect()
+        handles
+            .into_iter()
+            .zip(&cfg.distances_m)
+            .map(|(h, &distance_m)| h.join().unwrap_or(Err(EvalError::Worker { distance_m })))
+            .collect()
     });
     let results = results.into_iter().collect::<Result<Vec<_>, _>>()?;
     Ok(AccuracyReport {
@@ -270,7 +277,7 @@ fn measure(
     r: f64,
     cfg: &AccuracyConfig,
     seed: u64,
-) -> Result<DistanceResult, String> {
+) -> Result<DistanceResult, EvalError> {
     let (w, h) = (dev.camera.width, dev.camera.height);
     let (cx, _) = dev.principal_point();
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
@@ -300,7 +307,7 @@ fn measure(
         s.distractors = field.next(w, h, spot_line, spot_e);
         let distracted = !s.distractors.is_empty();
         render(dev, &s, &mut rng, &mut img);
-        let view = GrayView::packed(&img, w, h).map_err(|e| e.to_string())?;
+        let view = GrayView::packed(&img, w, h).map_err(|e| EvalError::Frame(e.to_string()))?;
         let res = det.detect(&view, line);
         e = next_exposure(e, &res.stats, &lim);
         let got = res.detection.and_then(|d| model.range_m(d.spot_px));

@@ -22,6 +22,26 @@ pub enum EvalError {
         /// Why.
         message: String,
     },
+    /// A rendered frame the detector cannot view (its size does not match its pixels).
+    #[error("a rendered frame: {0}")]
+    Frame(String),
+    /// A calibration step of the ranging report that fails on its simulated frames.
+    #[error("{stage} calibration: {message}")]
+    Calibration {
+        /// `epipolar` or `range`.
+        stage: &'static str,
+        /// Why.
+        message: String,
+    },
+    /// An evaluation thread that panicked.
+    #[error("an evaluation thread panicked")]
+    Panicked,
+    /// A measuring thread that panicked.
+    #[error("a measuring thread for {distance_m} m panicked")]
+    Worker {
+        /// The distance it measured, metres.
+        distance_m: f64,
+    },
     /// A result file that cannot be written.
     #[error("cannot write {path}: {message}")]
     Write {
@@ -30,11 +50,4 @@ pub enum EvalError {
         /// Why.
         message: String,
     },
-}
-
-/// The parallel runners still pass errors on as text.
-impl From<EvalError> for String {
-    fn from(e: EvalError) -> String {
-        e.to_string()
-    }
 }

@@ -1,5 +1,6 @@
 //! The paper's figures and the standard charts of vcane.
 
+use crate::error::EvalError;
 use std::path::Path;
 
 use vcane_core::Sensor;
@@ -95,11 +96,11 @@ pub struct Figure1 {
 /// Compute Figure 1: an ideal upward pivot about the sensor's optical centre, at 0.6 deg a
 /// sample, in front of the `fig1-wall`, `fig1-step` and `fig1-dropoff` scenes (rotation axis at
 /// 1 m, step 20 cm).
-pub fn figure1() -> Result<Figure1, String> {
+pub fn figure1() -> Result<Figure1, EvalError> {
     let mut ranges: [Vec<f64>; 3] = Default::default();
     let mut pitch_deg = Vec::new();
     for (k, name) in ["fig1-wall", "fig1-step", "fig1-dropoff"].iter().enumerate() {
-        let scene: Scene = library::builtin(name).map_err(|e| e.to_string())?;
+        let scene: Scene = library::builtin(name)?;
         // 6 deg/s sampled at 10 Hz: 0.6 deg a sample.
         let motion =
             Motion::new(MotionConfig::for_scene(&scene, 6f64.to_radians(), vcane_sim::Trajectory::Up))?;
@@ -114,7 +115,7 @@ pub fn figure1() -> Result<Figure1, String> {
 }
 
 /// Write Figure 1 as `figure1.svg` and `figure1.csv` into `dir`.
-pub fn write_figure1(fig: &Figure1, dir: &Path) -> Result<(), String> {
+pub fn write_figure1(fig: &Figure1, dir: &Path) -> Result<(), EvalError> {
     let pts = |k: usize| -> Vec<(f64, f64)> {
         fig.pitch_deg.iter().copied().zip(fig.ranges_m[k].iter().copied()).collect()
     };
@@ -140,8 +141,9 @@ pub fn write_figure1(fig: &Figure1, dir: &Path) -> Result<(), String> {
             cell(fig.ranges_m[2][i])
         );
     }
-    vcane_io::write_atomic(&dir.join("figure1.csv"), csv.as_bytes())
-        .map_err(|e| format!("cannot write {}: {e}", dir.join("figure1.csv").display()))
+    let path = dir.join("figure1.csv");
+    vcane_io::write_atomic(&path, csv.as_bytes())
+        .map_err(|e| EvalError::Write { path: path.display().to_string(), message: e.to_string() })
 }
 
 /// Chart in the style of the paper's Figures 5-7: raw measurements (black dots), filtered range

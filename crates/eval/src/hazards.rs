@@ -251,7 +251,7 @@ impl HazardScore {
 }
 
 /// Simulate a run, discover, and match the announcements to the truth.
-pub fn score_run(hr: &HazardRun, inputs: &[Input]) -> Result<Vec<HazardScore>, String> {
+pub fn score_run(hr: &HazardRun, inputs: &[Input]) -> Result<Vec<HazardScore>, EvalError> {
     let scene = generate_scene(hr.class, hr.run.split, hr.run.seed)?;
     let (profile, drawn, scene) = hr.run.simulate_in(scene)?;
     let seen = seen_hazards(&scene, &profile);
@@ -335,7 +335,7 @@ pub fn hazard_suite(
 }
 
 /// Score every run for every input (on all cores).
-pub fn evaluate_hazards(runs: &[HazardRun], inputs: &[Input]) -> Result<Vec<HazardScore>, String> {
+pub fn evaluate_hazards(runs: &[HazardRun], inputs: &[Input]) -> Result<Vec<HazardScore>, EvalError> {
     crate::suite::parallel_map(runs, |r| score_run(r, inputs))
 }
 

@@ -476,12 +476,12 @@ pub struct RunResult {
 /// wins.
 pub fn parallel_map<T: Sync, R: Send>(
     items: &[T],
-    f: impl Fn(&T) -> Result<Vec<R>, String> + Sync,
-) -> Result<Vec<R>, String> {
+    f: impl Fn(&T) -> Result<Vec<R>, EvalError> + Sync,
+) -> Result<Vec<R>, EvalError> {
     let threads = std::thread::available_parallelism().map_or(1, |n| n.get()).min(8);
     let chunk = items.len().div_ceil(threads).max(1);
     let f = &f;
-    let parts: Vec<Result<Vec<R>, String>> = std::thread::scope(|s| {
+    let parts: Vec<Result<Vec<R>, EvalError>> = std::thread::scope(|s| {
         let handles: Vec<_> = items
             .chunks(chunk)
             .map(|part| {
@@ -494,7 +494,7 @@ pub fn parallel_map<T: Sync, R: Send>(
                 })
             })
             .collect();
-        handles.into_iter().map(|h| h.join().unwrap_or_else(|_| Err("worker panicked".into()))).collect()
+        handles.into_iter().map(|h| h.join().unwrap_or(Err(EvalError::Panicked))).collect()
     });
     let mut all = Vec::new();
     for p in parts {
@@ -504,7 +504,7 @@ pub fn parallel_map<T: Sync, R: Send>(
 }
 
 /// Run every detector on every run (on all cores).
-pub fn evaluate(runs: &[RunSpec], detectors: &[NamedDetector]) -> Result<Vec<RunResult>, String> {
+pub fn evaluate(runs: &[RunSpec], detectors: &[NamedDetector]) -> Result<Vec<RunResult>, EvalError> {
     parallel_map(runs, |run| {
         let (profile, _) = run.simulate()?;
         let samples = profile.measured();

@@ -173,6 +173,13 @@ pub enum CalibrationError {
     /// A design option is needed and missing.
     #[error("{0}")]
     Design(String),
+    /// A frame that cannot be viewed as an image (its size does not match its pixels).
+    #[error("a frame: {0}")]
+    Frame(#[from] vcane_core::image::ImageError),
+    /// The simulated device's frames cannot be rendered.
+    #[cfg(feature = "sim")]
+    #[error(transparent)]
+    Sim(#[from] vcane_sim::SimError),
 }
 
 /// One distance of the calibration shots.
@@ -728,7 +735,9 @@ fn across_centroid(view: &GrayView, x: f64, y: f64) -> f64 {
 /// A simulated device, built with a small misalignment, that has calibrated itself on a wall at
 /// 13 known distances from 0.5 to 3.5 m (3 frames each): the sequence settings to render its
 /// frames, its calibration, and how well the fits went.
-pub fn simulated_device(seed: u64) -> Result<(vcane_sim::sequence::SequenceConfig, Fitted), String> {
+pub fn simulated_device(
+    seed: u64,
+) -> Result<(vcane_sim::sequence::SequenceConfig, Fitted), CalibrationError> {
     use vcane_sim::camera::Device;
     use vcane_sim::sequence::{SequenceConfig, render_walls};
     let device = Device::misaligned(Sensor::PROTOTYPE, 7);
@@ -743,12 +752,8 @@ pub fn simulated_device(seed: u64) -> Result<(vcane_sim::sequence::SequenceConfi
     let (w, h) = (device.camera.width, device.camera.height);
     let mut cal = Calibrator::new();
     let distances: Vec<f64> = (0..13).map(|i| 0.5 + 0.25 * i as f64).collect();
-    render_walls(&cfg, &distances, 3, |f| {
-        let view = GrayView::packed(f.image, w, h).map_err(|e| e.to_string())?;
-        cal.add(&view, f.true_range_m).map_err(|e| e.to_string())
-    })?;
-    let fitted =
-        cal.finish(DesignGiven::full(Sensor::PROTOTYPE), 1.5, (0.5, 3.5)).map_err(|e| e.to_string())?;
+    render_walls(&cfg, &distances, 3, |f| cal.add(&GrayView::packed(f.image, w, h)?, f.true_range_m))?;
+    let fitted = cal.finish(DesignGiven::full(Sensor::PROTOTYPE), 1.5, (0.5, 3.5))?;
     Ok((cfg, fitted))
 }
 
@@ -787,7 +792,7 @@ mod tests {
         let mut out = Vec::new();
         render_walls(cfg, d, each, |f| {
             out.push((f.image.to_vec(), f.true_range_m.unwrap()));
-            Ok(())
+            Ok::<(), vcane_sim::SimError>(())
         })
         .unwrap();
         out

@@ -675,7 +675,7 @@ pub fn open(spec: &str, opts: &SourceOptions) -> Result<Box<dyn Source>, SourceE
         "sim-camera" => {
             // The whole device: a self-calibrated simulated camera, frames ranged one by one.
             let sc = vcane_sim::library::load(arg)?;
-            let (cfg, fitted) = crate::calibration::simulated_device(1).map_err(|e| bad(&e))?;
+            let (cfg, fitted) = crate::calibration::simulated_device(1).map_err(|e| bad(&e.to_string()))?;
             let calib = fitted.calibration;
             let profile = simulated_profile(&sc, 1, false)?;
             let timings = std::sync::Arc::new(std::sync::Mutex::new((Vec::new(), Vec::new())));

@@ -28,13 +28,6 @@ impl SimError {
     }
 }
 
-/// The crates around the simulator still pass some errors on as text.
-impl From<SimError> for String {
-    fn from(e: SimError) -> String {
-        e.to_string()
-    }
-}
-
 /// A point that is not in a scene's free space.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
 pub enum FreeSpaceError {

@@ -9,6 +9,7 @@ use vcane_core::image::GrayView;
 use vcane_core::spot::{EpipolarLine, SpotConfig, SpotDetector};
 
 use crate::camera::{Device, DistractorField, FrameSpec, FrameTruth, render};
+use crate::error::SimError;
 use crate::profile::{Profile, SimSample};
 use crate::scene::Scene;
 
@@ -117,13 +118,13 @@ impl FrameRenderer {
 }
 
 /// Render the frames of `profile` (sampled in `scene`) and hand each to `sink`.
-pub fn render_sequence(
+pub fn render_sequence<E: From<SimError>>(
     scene: &Scene,
     profile: &Profile,
     cfg: &SequenceConfig,
     rate_hz: f64,
-    mut sink: impl FnMut(SimFrame) -> Result<(), String>,
-) -> Result<(), String> {
+    mut sink: impl FnMut(SimFrame) -> Result<(), E>,
+) -> Result<(), E> {
     let dev = cfg.device;
     let (w, h) = (dev.camera.width, dev.camera.height);
     let line = true_line(&dev);
@@ -141,7 +142,7 @@ pub fn render_sequence(
             truth,
             true_range_m: s.true_range_m,
         })?;
-        let view = GrayView::packed(img, w, h).map_err(|e| e.to_string())?;
+        let view = GrayView::packed(img, w, h).map_err(|e| SimError::invalid("camera", e.to_string()))?;
         let res = det.detect(&view, &line);
         exposure = next_exposure(exposure, &res.stats, &lim);
     }
@@ -151,12 +152,12 @@ pub fn render_sequence(
 /// Frames of a flat wall at each of `distances_m` (head-on, `frames_each` frames each after the
 /// exposure has settled): the calibration set of a device, with the truth to refine its range
 /// model. Each frame goes to `sink` with its range.
-pub fn render_walls(
+pub fn render_walls<E: From<SimError>>(
     cfg: &SequenceConfig,
     distances_m: &[f64],
     frames_each: usize,
-    mut sink: impl FnMut(SimFrame) -> Result<(), String>,
-) -> Result<(), String> {
+    mut sink: impl FnMut(SimFrame) -> Result<(), E>,
+) -> Result<(), E> {
     let dev = &cfg.device;
     let (w, h) = (dev.camera.width, dev.camera.height);
     let mut img = vec![0u8; w * h];
@@ -193,7 +194,8 @@ pub fn render_walls(
                 })?;
                 index += 1;
             }
-            let view = GrayView::packed(&img, w, h).map_err(|e| e.to_string())?;
+            let view =
+                GrayView::packed(&img, w, h).map_err(|e| SimError::invalid("camera", e.to_string()))?;
             exposure = next_exposure(exposure, &det.detect(&view, &line).stats, &lim);
         }
     }
