@@ -10,8 +10,8 @@ fuzz_target!(|data: &[u8]| {
     if let Ok(c) = Config::from_toml(&text, "fuzz.toml") {
         c.patterns().expect("a checked configuration has valid patterns");
         c.observation_noise().expect("a checked configuration has a valid noise model");
-        for has_pitch in [false, true] {
-            c.tracker(has_pitch).expect("a checked configuration builds its tracker");
+        for (has_pitch, has_accel) in [(false, false), (true, false), (true, true)] {
+            c.tracker(has_pitch, has_accel).expect("a checked configuration builds its tracker");
         }
         let _ = c.range_cue();
     }
