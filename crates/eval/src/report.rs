@@ -74,7 +74,27 @@ pub fn standard(results: &[RunResult], detector_order: &[&str]) -> String {
             format!("{} / {} / {}", r.detector, r.run.hand.name(), r.run.scene),
         )
     });
+    let traced: Vec<RunResult> = results.iter().filter(|r| r.trace.is_some()).cloned().collect();
+    if !traced.is_empty() {
+        let _ = writeln!(out, "\n### By real trace (its vertical and pitch RMS after the band-pass)\n");
+        out += &table_by(&traced, |r| {
+            let name = r.trace.clone().unwrap_or_default();
+            ((pos(r.detector), name.clone()), format!("{} / {}", r.detector, trace_label(&name)))
+        });
+    }
     out
+}
+
+/// A trace's name with the size of its motion.
+fn trace_label(name: &str) -> String {
+    let found = crate::suite::traces().ok().flatten().and_then(|all| all.iter().find(|t| t.name == name));
+    match found {
+        Some(t) => {
+            let rms = t.rms();
+            format!("{name} ({:.1} cm, {:.1} deg)", 100.0 * rms.up_m, rms.pitch_rad.to_degrees())
+        }
+        None => name.to_string(),
+    }
 }
 
 /// Per hazard class for each detector and hand (recall and kind accuracy per class).

@@ -468,6 +468,9 @@ pub struct RunResult {
     pub run: RunSpec,
     /// Samples in the run.
     pub samples: usize,
+    /// The real trace that drove the hand, if any.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub trace: Option<String>,
     /// The score.
     pub score: RunScore,
 }
@@ -506,7 +509,7 @@ pub fn parallel_map<T: Sync, R: Send>(
 /// Run every detector on every run (on all cores).
 pub fn evaluate(runs: &[RunSpec], detectors: &[NamedDetector]) -> Result<Vec<RunResult>, EvalError> {
     parallel_map(runs, |run| {
-        let (profile, _) = run.simulate()?;
+        let (profile, drawn) = run.simulate()?;
         let samples = profile.measured();
         let noise = run.sensor.observation_noise();
         Ok(detectors
@@ -517,6 +520,7 @@ pub fn evaluate(runs: &[RunSpec], detectors: &[NamedDetector]) -> Result<Vec<Run
                     detector: d.name,
                     run: run.clone(),
                     samples: samples.len(),
+                    trace: drawn.trace.clone(),
                     score: score(&profile.transitions, &feats, run.sensor.rate_hz(), samples.len()),
                 }
             })
