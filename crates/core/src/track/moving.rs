@@ -46,6 +46,10 @@ pub struct MovingConfig {
     pub accel_density_m2_s3: f64,
     /// The same for a sample without acceleration in [`Motion::Accel`].
     pub gait_density_m2_s3: f64,
+    /// [`Motion::Accel`]: more unmodelled acceleration when the acceleration along the normal
+    /// changes much between two samples, `gain * (a1 - a0)^2 * dt` m^2/s^3 (a gait's jolts
+    /// between the frames of a camera are not linear in time).
+    pub accel_change_gain: f64,
     /// Random walk of the surface's direction per square root of radian swept (0 = a perfect
     /// plane).
     pub plane_noise: f64,
@@ -340,7 +344,10 @@ impl MovingPivot {
                 x[1] += x[2] * dt + dt2 * (u0 / 3.0 + u1 / 6.0) + 0.5 * dt2 * beta;
                 x[2] += dt * (0.5 * (u0 + u1) + beta);
                 f = [0.0, dt2 * (d0 / 3.0 + d1 / 6.0), 0.5 * dt2, dt * 0.5 * (d0 + d1), dt];
-                self.cfg.accel_density_m2_s3
+                // Acceleration that changes much between two samples changes in ways the linear
+                // interpolation between them misses.
+                let du = u1 - u0;
+                self.cfg.accel_density_m2_s3 + self.cfg.accel_change_gain * du * du * dt
             }
             (Motion::Accel, None) => {
                 x[1] += x[2] * dt;
@@ -826,6 +833,7 @@ mod tests {
             motion,
             accel_density_m2_s3: 0.01,
             gait_density_m2_s3: 1.0,
+            accel_change_gain: 0.0,
             plane_noise: 0.0,
             pitch_sigma_rad: 0.0,
             forward_speed_prior_m_s: (0.0, 0.5),
@@ -1005,6 +1013,34 @@ mod tests {
         v.advance(0.1, Some([0.0, 2.0]), &c);
         assert!((v.v[1] - 0.5).abs() < 1e-9, "{}", v.v[1]);
         assert!(v.sigma[1] > 0.01 && v.sigma[1] < c.vertical_speed_sigma_m_s);
+    }
+
+    #[test]
+    fn a_jolt_between_two_samples_widens_the_prediction_only_with_the_gain() {
+        let variance_after_jolt = |gain: f64| {
+            let mut m = MovingPivot::new(MovingConfig { accel_change_gain: gain, ..cfg(Motion::Accel) });
+            for i in 0..10 {
+                let t = i as f64 / 30.0;
+                let theta = -1.2 + 0.4 * t;
+                // Still, then a 5 m/s^2 jolt up at the last sample.
+                let a = if i == 9 { 5.0 } else { 0.0 };
+                m.at_sample(i, t, Some([0.0, a]));
+                let z = floor_range(1.0, 0.0, theta);
+                if !m.ready() {
+                    m.init(Some(theta), z, 1e-6);
+                    continue;
+                }
+                let p = m.predict(Some(theta)).unwrap();
+                if i == 9 {
+                    return p.variance_m2;
+                }
+                m.correct(z, 1e-6);
+            }
+            unreachable!()
+        };
+        let (plain, gained) = (variance_after_jolt(0.0), variance_after_jolt(0.05));
+        // 0.05 * 25 * dt over one 33 ms step adds about 0.05 * 25 * dt^4 / 3 of range variance.
+        assert!(gained > plain * 1.2, "{plain} {gained}");
     }
 
     #[test]

@@ -47,6 +47,10 @@ impl ModelKind {
 /// gait's 40 m/s^3 jerk).
 pub const WALK_ACCEL_DENSITY: f64 = 0.02;
 
+/// How much the walking model's unmodelled acceleration grows with the change of the
+/// acceleration between two samples (see [`MovingConfig::accel_change_gain`]).
+pub const WALK_ACCEL_CHANGE_GAIN: f64 = 0.05;
+
 /// The wrist's acceleration along a surface's normal as a white process, m^2/s^3: a 2.4 cm RMS
 /// bob at 1.9 Hz accelerates at about 3.4 m/s^2 RMS.
 pub const WALK_GAIT_DENSITY: f64 = 0.4;
@@ -166,6 +170,7 @@ fn moving_config(s: &Settings) -> MovingConfig {
         motion: if accel { Motion::Accel } else { Motion::Gait },
         accel_density_m2_s3: if accel { WALK_ACCEL_DENSITY } else { WALK_GAIT_DENSITY },
         gait_density_m2_s3: WALK_GAIT_DENSITY,
+        accel_change_gain: WALK_ACCEL_CHANGE_GAIN,
         plane_noise: s.process_noise,
         pitch_sigma_rad: s.pitch_sigma_rad,
         forward_speed_prior_m_s: (WALK_FORWARD_SPEED_M_S, WALK_SPEED_SIGMA_M_S),
@@ -204,6 +209,7 @@ pub fn tracker(s: &Settings) -> Tracker<AnyModel> {
                     STILL_DENSITY
                 },
                 vertical_speed_sigma_m_s: STILL_SPEED_SIGMA_M_S,
+                accel_change_gain: 0.0,
                 first_vertical_speed_sigma_m_s: STILL_SPEED_SIGMA_M_S,
                 forward_speed_prior_m_s: (0.0, STILL_SPEED_SIGMA_M_S),
                 ..walk
