@@ -52,8 +52,10 @@ pub const WALK_ACCEL_DENSITY: f64 = 0.02;
 pub const WALK_ACCEL_CHANGE_GAIN: f64 = 0.05;
 
 /// The wrist's acceleration along a surface's normal as a white process, m^2/s^3: a 2.4 cm RMS
-/// bob at 1.9 Hz accelerates at about 3.4 m/s^2 RMS.
-pub const WALK_GAIT_DENSITY: f64 = 0.4;
+/// bob at 1.9 Hz accelerates at about 3.4 m/s^2 RMS (`vcane eval --split tune`: the fewest false
+/// features a walking sweep for at most 2 points of recall lost on either walking hand; 0.4 to
+/// 0.5 took them from 0.57 and 0.61 to 0.51 and 0.46 a sweep).
+pub const WALK_GAIT_DENSITY: f64 = 0.5;
 
 /// Forward speed of the device before a wall has shown it, m/s: the middle of standing still
 /// and walking at up to 1.5 m/s (never backwards), with [`WALK_SPEED_SIGMA_M_S`].
