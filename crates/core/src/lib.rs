@@ -14,7 +14,8 @@
 //! - [`discover`]: surfaces and edges to hazards (step, stairs, wall, obstacle, ramp).
 //! - [`cue`]: the continuous range cue and the feature patterns for the hand or the ear.
 //! - [`pose`]: an IMU's mounting, and its readings as the device's pointing angle and the
-//!   world-frame acceleration of the walking hand.
+//!   world-frame acceleration of the walking hand; [`imu_join`]: the rules and the frame clock
+//!   by which the IMU's frames are joined to the range samples; [`gait`]: whether the user walks.
 //! - [`wire`]: byte-level frames of serial 1-D lidars (Benewake TF-Luna, TFmini-S, TFmini Plus)
 //!   and of the BNO08x IMU's UART-RVC mode.
 #![cfg_attr(not(feature = "std"), no_std)]
@@ -27,6 +28,7 @@ pub mod exposure;
 pub mod gait;
 pub mod geometry;
 pub mod image;
+pub mod imu_join;
 pub mod plane;
 pub mod pose;
 pub mod ranging;

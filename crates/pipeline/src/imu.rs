@@ -28,62 +28,9 @@ use vcane_core::wire::bno08x::{self, RvcParser, RvcStats};
 
 use crate::source::{Source, Step, open_port};
 
-/// No valid frame for longer than this is a stall, seconds.
-pub const STALL_S: f64 = 0.1;
-/// The first valid frame must come this soon after the port is opened, seconds.
-pub const FIRST_FRAME_S: f64 = 0.5;
-/// This many rejected frames within [`GARBLED_WINDOW_S`] make the IMU garbled.
-pub const GARBLED_FRAMES: usize = 2;
-/// The window over which rejected frames are counted, seconds.
-pub const GARBLED_WINDOW_S: f64 = 0.25;
-/// Good frames within [`STALL_S`] needed to trust the IMU again after a fault.
-pub const RECOVER_FRAMES: usize = 5;
-/// A sample's pose is taken from frames at most this far from it in time, seconds (two frame
-/// periods); with no frame that near, the sample carries no pitch.
-pub const HOLD_S: f64 = 0.02;
-/// How long a sample waits for the IMU frame after it (to interpolate rather than hold), seconds.
-pub const WAIT_S: f64 = 0.02;
-
-/// The host-side clock of a 100 Hz frame stream: each frame's time is the previous one plus the
-/// frame periods its index says have passed, pulled a little towards its arrival time (the
-/// rates of the two clocks differ slightly) and never later than its arrival. A gap or an index
-/// that disagrees with the arrival times by more than [`RvcClock::RESET_S`] starts again from
-/// the arrival time.
-#[derive(Clone, Debug)]
-pub struct RvcClock {
-    period_s: f64,
-    last: Option<(f64, u8)>,
-}
-
-impl RvcClock {
-    /// Weight of the arrival time against the prediction.
-    pub const GAIN: f64 = 0.05;
-    /// Disagreement that restarts the clock, seconds.
-    pub const RESET_S: f64 = 0.25;
-
-    /// A clock for frames at `rate_hz`.
-    pub fn new(rate_hz: f64) -> Self {
-        RvcClock { period_s: 1.0 / rate_hz, last: None }
-    }
-
-    /// The time of the frame with `index` that arrived at `arrival_s` (same clock as the result).
-    pub fn stamp(&mut self, index: u8, arrival_s: f64) -> f64 {
-        let t = match self.last {
-            Some((t_prev, i_prev)) => {
-                let frames = index.wrapping_sub(i_prev).max(1) as f64;
-                let predicted = t_prev + frames * self.period_s;
-                if (arrival_s - predicted).abs() > Self::RESET_S {
-                    arrival_s
-                } else {
-                    (predicted + Self::GAIN * (arrival_s - predicted)).min(arrival_s)
-                }
-            }
-            None => arrival_s,
-        };
-        self.last = Some((t, index));
-        t
-    }
-}
+pub use vcane_core::imu_join::{
+    FIRST_FRAME_S, GARBLED_FRAMES, GARBLED_WINDOW_S, HOLD_S, RECOVER_FRAMES, RvcClock, STALL_S, WAIT_S,
+};
 
 /// What the reader thread shares with [`WithImu`].
 #[derive(Default)]
