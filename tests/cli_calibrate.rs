@@ -4,23 +4,9 @@
 //! And the bad shots, each named.
 
 use std::path::Path;
-use std::process::{Command, Output};
 
-fn vcane(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_vcane")).args(args).output().expect("vcane runs")
-}
-
-fn out(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stdout).into_owned()
-}
-
-fn err(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
-}
-
-fn p(path: &Path) -> &str {
-    path.to_str().unwrap()
-}
+mod common;
+use common::{err, out, p, vcane};
 
 /// A small webcam device (28 mm baseline, 3 deg, 3.6 mm lens, 3 um pixels, 480 along the line).
 const DEVICE: [&str; 10] = [

@@ -3,23 +3,10 @@
 //! telling, showing and recording them.
 
 use std::path::Path;
-use std::process::{Command, Output};
+use std::process::Command;
 
-fn vcane(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_vcane")).args(args).output().expect("vcane runs")
-}
-
-fn out(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stdout).into_owned()
-}
-
-fn err(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
-}
-
-fn p(x: &Path) -> &str {
-    x.to_str().unwrap()
-}
+mod common;
+use common::{err, out, p, vcane};
 
 /// A simulated profile (with pitch unless `no_pitch`) of a built-in scene.
 fn profile(dir: &Path, scene: &str, no_pitch: bool) -> std::path::PathBuf {

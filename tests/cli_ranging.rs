@@ -2,19 +2,10 @@
 
 use std::io::Write;
 use std::path::Path;
-use std::process::{Command, Output, Stdio};
+use std::process::{Command, Stdio};
 
-fn vcane(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_vcane")).args(args).output().expect("vcane runs")
-}
-
-fn err(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
-}
-
-fn p(path: &Path) -> &str {
-    path.to_str().unwrap()
-}
+mod common;
+use common::{err, p, vcane};
 
 /// A calibration set and a short pivot, calibrated. Returns (calib.json, pivot folder).
 fn setup(dir: &Path) -> (std::path::PathBuf, std::path::PathBuf) {

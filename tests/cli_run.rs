@@ -1,23 +1,7 @@
 //! `vcane run`, `replay`, `config` and `detect` as processes, on offline sources.
 
-use std::path::Path;
-use std::process::{Command, Output};
-
-fn vcane(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_vcane")).args(args).output().expect("vcane runs")
-}
-
-fn err(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
-}
-
-fn out(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stdout).into_owned()
-}
-
-fn p(x: &Path) -> &str {
-    x.to_str().unwrap()
-}
+mod common;
+use common::{err, out, p, vcane};
 
 #[test]
 fn run_records_and_replay_reproduces_even_when_cut_short() {

@@ -3,11 +3,9 @@
 //! and an error naming the option and the allowed range (issue 12).
 
 use std::path::Path;
-use std::process::{Command, Output};
 
-fn vcane(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_vcane")).args(args).output().expect("vcane runs")
-}
+mod common;
+use common::vcane;
 
 /// A small range profile for `detect` and `run --source csv:`.
 fn profile(dir: &Path) -> String {

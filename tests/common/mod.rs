@@ -1,15 +1,36 @@
-//! What the live-device tests share: pseudo-terminal boards and sensors, the symlink a board is
-//! replugged behind, a sweep over a curb with the ranges a TF-Luna and the angles a BNO08x
-//! would report for it.
+//! What the tests share: `vcane` run as a process and its output as text; for the live-device
+//! tests, pseudo-terminal boards and sensors, the symlink a board is replugged behind, a sweep
+//! over a curb with the ranges a TF-Luna and the angles a BNO08x would report for it.
 #![allow(dead_code)] // each test binary uses its own part
 
 use std::io::{BufRead, BufReader, Read};
 use std::path::Path;
+use std::process::{Command, Output};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
 use serialport::TTYPort;
+
+/// `vcane` with `args`, run to its end.
+pub fn vcane(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_vcane")).args(args).output().expect("vcane runs")
+}
+
+/// Its standard output as text.
+pub fn out(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stdout).into_owned()
+}
+
+/// Its standard error as text.
+pub fn err(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+/// A path as an argument.
+pub fn p(path: &Path) -> &str {
+    path.to_str().unwrap()
+}
 use vcane_core::wire::bno08x::{ImuReading, STANDARD_GRAVITY_M_S2, encode_reading};
 
 /// A TF-Luna frame's temperature field for 25 degrees C.
