@@ -29,6 +29,10 @@ pub const LIDAR_NOISE: ObservationNoise = ObservationNoise::Constant { sigma_m: 
 pub const IMU_MOUNT: ImuMount =
     ImuMount { beam_axis: BeamAxis::X, flip: false, pitch_offset_rad: 0.0, accel_includes_gravity: true };
 
+/// Whether the device has a BNO08x on its second UART: the real board's setting (passed to
+/// `Nrf52840Board::new`); the emulated board takes it from the session's header instead.
+pub const IMU_FITTED: bool = true;
+
 /// The settings of the tracker with the IMU's pitch: the known-angle model.
 pub fn with_imu() -> Settings {
     let model = ModelKind::KnownAngle;

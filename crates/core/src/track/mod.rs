@@ -61,6 +61,10 @@ pub trait PlaneModel {
     /// gives it) of the sample the next call of [`PlaneModel::init`] or [`PlaneModel::predict`]
     /// is about (for models that follow the hand's motion in time).
     fn at_sample(&mut self, _index: u64, _t_s: f64, _accel_m_s2: Option<[f64; 2]>) {}
+    /// A sample without a return while no track runs: its time and acceleration, for models
+    /// that follow the hand's motion between tracks (its speed must be integrated through every
+    /// sample, not only those on a surface).
+    fn idle(&mut self, _t_s: f64, _accel_m_s2: Option<[f64; 2]>) {}
 }
 
 /// Any model, chosen at run time.
@@ -114,6 +118,9 @@ impl PlaneModel for AnyModel {
     }
     fn at_sample(&mut self, index: u64, t_s: f64, accel_m_s2: Option<[f64; 2]>) {
         dispatch!(self, m => m.at_sample(index, t_s, accel_m_s2))
+    }
+    fn idle(&mut self, t_s: f64, accel_m_s2: Option<[f64; 2]>) {
+        dispatch!(self, m => m.idle(t_s, accel_m_s2))
     }
 }
 
@@ -409,11 +416,14 @@ impl<M: PlaneModel> Tracker<M> {
                 self.gap += 1;
                 if self.gap > self.cfg.max_gap_samples {
                     self.restart([]);
-                } else if self.model.ready() {
+                }
+                if self.model.ready() {
                     // Advance the time-indexed model across the missing sample.
                     self.model.at_sample(index, s.t_s, s.accel_m_s2);
                     let _ = self.model.predict(s.pitch_rad);
                     self.model.coast();
+                } else {
+                    self.model.idle(s.t_s, s.accel_m_s2);
                 }
                 return step;
             }

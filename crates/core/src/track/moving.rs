@@ -162,8 +162,14 @@ struct Velocity {
     /// A floor track's vertical speed carried on: speed (m/s), its variance at the hand-over
     /// (m^2/s^2) and the time since, seconds.
     anchored: Option<(f64, f64, f64)>,
+    /// The vertical acceleration at the last sample, m/s^2.
+    last_up_m_s2: f64,
 }
 
+/// Longest time between two samples over which the acceleration is integrated, seconds (the
+/// slowest camera's frame period with room for a dropped frame); after a longer gap the speed
+/// is unknown again.
+const MAX_INTEGRATION_GAP_S: f64 = 0.25;
 /// Time constant of the vertical velocity's leak towards zero, seconds (well below the gait's
 /// 1.6-2.2 Hz, so a bob is integrated almost unchanged).
 const VERTICAL_LEAK_S: f64 = 1.0;
@@ -184,6 +190,7 @@ impl Velocity {
             decay: (0.0, 1.0, 1.0),
             leaked_m_s: 0.0,
             anchored: None,
+            last_up_m_s2: 0.0,
         }
     }
 
@@ -192,15 +199,30 @@ impl Velocity {
         if self.t_s.is_some_and(|t| t_s <= t) {
             return;
         }
-        let dt = self.t_s.map_or(0.0, |t| (t_s - t).min(MAX_DT_S));
+        let gap = self.t_s.map_or(0.0, |t| t_s - t);
         self.t_s = Some(t_s);
         // Only the vertical part is integrated: the forward part of the accelerometer carries the
         // surge (a centimetre) and its bias, which would wander without bound; the walking speed
         // itself only a wall shows.
-        let up = match (cfg.motion, accel) {
+        let up1 = match (cfg.motion, accel) {
             (Motion::Accel, Some(a)) => a[1],
             _ => 0.0,
         };
+        if gap > MAX_INTEGRATION_GAP_S {
+            // No acceleration for a while (a stalled sensor): the vertical speed is unknown
+            // again, and a learned forward one has faded as over any other time.
+            self.leaked_m_s = 0.0;
+            self.unknown = 1.0;
+            self.anchored = None;
+            let (mean, sigma) = cfg.forward_speed_prior_m_s;
+            let k = libm::exp(-gap / FORWARD_MEMORY_S);
+            self.v[0] = mean + (self.v[0] - mean) * k;
+            self.sigma[0] = sigma - (sigma - self.sigma[0]) * k;
+        }
+        let dt = if gap > MAX_INTEGRATION_GAP_S { 0.0 } else { gap };
+        // Trapezoidal: linear between two samples, as the tracks' own propagation takes it.
+        let up = 0.5 * (self.last_up_m_s2 + up1);
+        self.last_up_m_s2 = up1;
         if dt != self.decay.0 {
             self.decay = (dt, libm::exp(-dt / VERTICAL_LEAK_S), libm::exp(-dt / FORWARD_MEMORY_S));
         }
@@ -663,6 +685,10 @@ impl PlaneModel for MovingPivot {
         self.vel.advance(t_s, accel_m_s2, &self.cfg);
         self.next = (t_s, accel_m_s2);
     }
+
+    fn idle(&mut self, t_s: f64, accel_m_s2: Option<[f64; 2]>) {
+        self.vel.advance(t_s, accel_m_s2, &self.cfg);
+    }
 }
 
 /// Probability that a hand that was walking (or still) at one sample is so at the next: the
@@ -822,6 +848,11 @@ impl PlaneModel for GaitBank {
         self.still.at_sample(index, t_s, accel_m_s2);
         self.walk.at_sample(index, t_s, accel_m_s2);
     }
+
+    fn idle(&mut self, t_s: f64, accel_m_s2: Option<[f64; 2]>) {
+        self.still.idle(t_s, accel_m_s2);
+        self.walk.idle(t_s, accel_m_s2);
+    }
 }
 
 #[cfg(test)]
@@ -874,7 +905,9 @@ mod tests {
             }
             m.correct(z, 1e-6);
         }
-        assert!(worst < 2e-3, "{worst}");
+        // Within 2.5 mm of a 30 mm bob (the start's speed is the observer's, whose leak
+        // takes a little of the bob's).
+        assert!(worst < 2.5e-3, "{worst}");
     }
 
     #[test]
@@ -918,6 +951,39 @@ mod tests {
         m.x[0] = -std::f64::consts::FRAC_PI_4;
         m.axis_prior(3.0);
         assert_eq!(m.x[0], -std::f64::consts::FRAC_PI_4);
+    }
+
+    #[test]
+    fn the_vertical_speed_is_integrated_through_samples_without_a_return() {
+        use crate::sample::RangeSample;
+        use crate::track::{Cusum, DecisionRule, ObservationNoise, Tracker, TrackerConfig};
+        let mut t = Tracker::new(
+            MovingPivot::new(cfg(Motion::Accel)),
+            TrackerConfig {
+                noise: ObservationNoise::Constant { sigma_m: 0.01, relative: 0.0 },
+                gate_probability: 0.985,
+                confirm_gate_probability: 0.999,
+                rule: DecisionRule::Confirm,
+                max_gap_samples: 2,
+                cusum: Cusum::DEFAULT,
+                max_feature_range_m: f64::INFINITY,
+            },
+        );
+        // A 3 cm bob at 1.9 Hz, sampled at 100 Hz; the beam on a floor for 0.3 s, then above the
+        // horizon (no return) for a second, the accelerometer running throughout.
+        let w = std::f64::consts::TAU * 1.9;
+        let amp = 0.03;
+        for i in 0..130u32 {
+            let t_s = f64::from(i) / 100.0;
+            let acc = [0.0, -amp * w * w * (w * t_s).cos()];
+            let theta = -1.0;
+            let range = (i < 30).then(|| (1.0 + amp * (w * t_s).cos()) / libm::sin(-theta));
+            t.push(&RangeSample { t_s, range_m: range, pitch_rad: Some(theta), accel_m_s2: Some(acc) });
+        }
+        // The leaked integral of -amp w^2 cos(w t) from a standing start: the bob's speed,
+        // -amp w sin(w t), less what the one-second leak took.
+        let (truth, est) = (-amp * w * libm::sin(w * 1.29), t.model().vel.v[1]);
+        assert!((est - truth).abs() < 0.1, "estimated {est} m/s, true {truth} m/s");
     }
 
     /// The bank's belief after sweeping a floor under a wrist bobbing `amp_m` at 1.9 Hz.
@@ -1009,9 +1075,10 @@ mod tests {
         v.advance(0.0, Some([0.0, 0.0]), &c);
         v.learn((0.0, -1.0), 0.3, 0.01);
         assert!((v.v[1] - 0.3).abs() < 1e-12 && v.sigma[1] < 0.011);
-        // Carried on by the accelerometer, its uncertainty growing with the bias integrated.
+        // Carried on by the accelerometer (linear between the samples: 0 to 2 m/s^2 over
+        // 0.1 s), its uncertainty growing with the bias integrated.
         v.advance(0.1, Some([0.0, 2.0]), &c);
-        assert!((v.v[1] - 0.5).abs() < 1e-9, "{}", v.v[1]);
+        assert!((v.v[1] - 0.4).abs() < 1e-9, "{}", v.v[1]);
         assert!(v.sigma[1] > 0.01 && v.sigma[1] < c.vertical_speed_sigma_m_s);
     }
 
