@@ -114,6 +114,13 @@ pub struct MovingPivot {
     check: Option<StartCheck>,
 }
 
+/// The start check's two more floors move this many sigmas of the vertical speed faster and
+/// slower than the velocity observer says.
+const SPEED_SPREAD_SIGMAS: f64 = 1.5;
+/// ...when the vertical speed is known no better than this, m/s: a walking hand's (0.1 with the
+/// accelerometer, 0.35 without, more in the first second of a run), not a still one's (0.05;
+/// its check keeps the floor and the wall, and the bank keeps its speed).
+const SPREAD_MIN_SIGMA_M_S: f64 = 0.08;
 /// Readings of a new track over which its start is checked.
 const CHECK_SAMPLES: usize = 6;
 /// A start-check hypothesis this much less likely than the track is dropped, nats.
@@ -126,13 +133,15 @@ type Hypothesis = (Vector4<f64>, Matrix4<f64>, f64);
 /// The check of a new track's start: two readings close together fix a surface's direction
 /// poorly (a reading 3 sigma off turns a floor into a 30-degree slope), and on a steady sweep a
 /// wrong direction and a wrong vertical speed explain the readings that follow equally well, so
-/// a wrong start stays wrong. Beside the track, two hypotheses started from the start's second
-/// reading alone, a floor and a wall (within the axis prior, at the velocity observer's speed),
-/// follow the track's first readings; whenever one has predicted them better (log-likelihood)
-/// than the track, the track takes its state.
+/// a wrong start stays wrong. Beside the track, hypotheses started from the start's second
+/// reading alone follow the track's first readings: a floor and a wall (within the axis prior,
+/// at the velocity observer's speed), and two more floors at [`SPEED_SPREAD_SIGMAS`] of the
+/// vertical speed faster and slower (a walk's bob reaches 1 m/s at moments, beyond what the
+/// observer allows before it knows the speed); whenever one has predicted them better
+/// (log-likelihood) than the track, the track takes its state.
 #[derive(Clone, Copy, Debug, PartialEq)]
 struct StartCheck {
-    hypotheses: [Option<Hypothesis>; 2],
+    hypotheses: [Option<Hypothesis>; 4],
     /// Readings followed so far.
     n: usize,
     /// Log-likelihood of those readings under the track.
@@ -595,10 +604,19 @@ impl MovingPivot {
         self.last_accel = self.next.1;
         self.last_theta = theta;
         let carried_var = self.p[(3, 3)];
-        let speeds = [self.vel.along((0.0, -1.0)), self.vel.along((1.0, 0.0))];
+        let down = self.vel.along((0.0, -1.0));
+        let spread = SPEED_SPREAD_SIGMAS * down.1;
+        let speeds = [down, self.vel.along((1.0, 0.0)), (down.0 + spread, down.1), (down.0 - spread, down.1)];
+        // The faster and slower floors only where the vertical speed is poorly known.
+        let uncertain = down.1 > SPREAD_MIN_SIGMA_M_S;
         let hyp = |i: usize, axis: f64| self.hypothesis(axis, speeds[i], (theta, z_m, r_m2), carried_var);
         self.check = Some(StartCheck {
-            hypotheses: [hyp(0, -core::f64::consts::FRAC_PI_2), hyp(1, 0.0)],
+            hypotheses: [
+                hyp(0, -core::f64::consts::FRAC_PI_2),
+                hyp(1, 0.0),
+                hyp(2, -core::f64::consts::FRAC_PI_2).filter(|_| uncertain),
+                hyp(3, -core::f64::consts::FRAC_PI_2).filter(|_| uncertain),
+            ],
             n: 0,
             ll: 0.0,
         });
@@ -1041,6 +1059,47 @@ mod tests {
             }
         }
         worst
+    }
+
+    /// Track a floor under a device rising at `v_m_s` (the velocity observer, at the first
+    /// samples of a run, says 0 +- 0.35 m/s), with the start check's two extra floors or not;
+    /// the largest normalised innovation over the track.
+    fn max_nis_rising(v_m_s: f64, extra: bool) -> f64 {
+        let mut c = cfg(Motion::Accel);
+        c.axis_prior_sigma_rad = 0.15;
+        c.first_vertical_speed_sigma_m_s = 0.35;
+        let mut m = MovingPivot::new(c);
+        let mut worst: f64 = 0.0;
+        for i in 0..45 {
+            let t = i as f64 / 30.0;
+            let theta = -1.2 + 0.5 * t;
+            let z = floor_range(1.0 + v_m_s * t, 0.0, theta);
+            m.at_sample(i, t, Some([0.0, 0.0]));
+            if !m.ready() {
+                m.init(Some(theta), z, 1e-4);
+                if let (false, Some(check)) = (extra, m.check.as_mut()) {
+                    check.hypotheses[2] = None;
+                    check.hypotheses[3] = None;
+                }
+                continue;
+            }
+            let p = m.predict(Some(theta)).unwrap();
+            worst = worst.max((z - p.range_m).powi(2) / (p.variance_m2 + 1e-4));
+            m.correct(z, 1e-4);
+        }
+        worst
+    }
+
+    #[test]
+    fn a_start_at_an_unexpected_vertical_speed_is_checked_against_faster_floors() {
+        // 1 m/s, as a walk's bob reaches at moments (3 sigma): without the extra floors the
+        // track's first readings fit a tilted floor, which the following ones fail.
+        let without = max_nis_rising(1.0, false);
+        let with = max_nis_rising(1.0, true);
+        assert!(without > 9.0, "the unchecked start should fail a reading: {without}");
+        assert!(with < 2.0, "{with}");
+        // At the expected speed nothing changes.
+        assert!(max_nis_rising(0.0, true) < 2.0);
     }
 
     #[test]

@@ -1,0 +1,97 @@
+//! Where a moving-pivot tracker's false features fall, on the tuning split only:
+//! `cargo run --release -p vcane-eval --example false_alarms` (`HAND=gait` for the parametric
+//! gait model instead of the real traces, `DET=pg` for pitch only, `MISSES=1` to list the missed
+//! hazards instead). One line per false feature (trace, sensor, scene, seed, sample, whether it
+//! came before the sweep's first true transition, the true range and incidence there, the
+//! feature), then the counts: how many came before the first transition (the first track of a
+//! sweep, which starts knowing nothing of the hand's vertical speed), how many beyond 2.5 m, and
+//! how many the CUSUM decided (the normalised innovation inside the gate).
+
+use vcane_core::track::{DecisionRule, tuned};
+use vcane_eval::detectors::NOMINAL_OFFSET_M;
+use vcane_eval::score::score;
+use vcane_eval::suite::{HandClass, SensorClass, Split, suite};
+
+fn main() {
+    let hand = match std::env::var("HAND").as_deref() {
+        Ok("gait") => HandClass::WalkGait,
+        _ => HandClass::WalkTrace,
+    };
+    let model = match std::env::var("DET").as_deref() {
+        Ok("pg") => tuned::ModelKind::PitchGait,
+        _ => tuned::ModelKind::PitchAccel,
+    };
+    let misses = std::env::var("MISSES").is_ok();
+    let gate = 0.985;
+    let gate_nis = vcane_core::track::stats::chi2_1dof_threshold(gate);
+    let sensors = [SensorClass::Camera15, SensorClass::Camera30, SensorClass::Lidar100];
+    let (mut runs, mut false_alarms, mut first, mut far, mut cusum) = (0u32, 0u32, 0u32, 0u32, 0u32);
+    for run in suite(hand, Split::Tune, &[20.0, 45.0], &sensors, 2) {
+        let sensor = run.sensor;
+        let (p, drawn) = run.simulate().expect("the suite simulates");
+        let samples = p.measured();
+        let mut tracker = tuned::tracker(&tuned::Settings {
+            model,
+            rule: DecisionRule::Confirm,
+            gate_probability: gate,
+            process_noise: tuned::PLANE_NOISE,
+            turn_jerk: tuned::RANGE_ONLY_TURN_JERK,
+            offset_forward_m: NOMINAL_OFFSET_M,
+            noise: sensor.observation_noise(),
+            pitch_sigma_rad: tuned::PITCH_SIGMA_RAD,
+        });
+        let steps: Vec<_> = samples.iter().map(|s| tracker.push(s)).collect();
+        let feats: Vec<_> = steps.iter().filter_map(|s| s.feature).collect();
+        let sc = score(&p.transitions, &feats, sensor.rate_hz(), samples.len());
+        runs += 1;
+        let trace = drawn.trace.as_deref().unwrap_or("-");
+        let here = |i: u64| {
+            let s = &p.samples[i as usize];
+            (s.true_range_m.unwrap_or(0.0), s.incidence_rad.unwrap_or(0.0).to_degrees())
+        };
+        if misses {
+            for h in sc.hazards.iter().filter(|h| !h.found) {
+                let next =
+                    feats.iter().filter(|f| f.decided_index + 3 >= h.index).min_by_key(|f| f.decided_index);
+                let (r, inc) = here(h.index);
+                println!(
+                    "missed {trace} {sensor:?} {} {} seed {} at {} {:?} range {r:.2} m incidence {inc:.0} deg; next feature {:?}",
+                    run.scene,
+                    run.trajectory,
+                    run.seed,
+                    h.index,
+                    h.class,
+                    next.map(|f| (f.decided_index as i64 - h.index as i64, f.kind)),
+                );
+            }
+            continue;
+        }
+        let first_transition = p.transitions.iter().map(|t| t.index as u64).min().unwrap_or(u64::MAX);
+        for &d in &sc.false_alarm_indices {
+            let (r, inc) = here(d);
+            let before = d < first_transition;
+            let by_cusum = steps[d as usize].nis.is_some_and(|n| n <= gate_nis);
+            false_alarms += 1;
+            first += before as u32;
+            far += (r > 2.5) as u32;
+            cusum += by_cusum as u32;
+            let f = feats.iter().find(|f| f.decided_index == d).expect("a false alarm is a feature");
+            println!(
+                "false {trace} {sensor:?} {} {} seed {} at {d}/{} first-track {before} range {r:.2} m incidence {inc:.0} deg {:?} {:.2} -> {:.2} m cusum {by_cusum}",
+                run.scene,
+                run.trajectory,
+                run.seed,
+                samples.len(),
+                f.kind,
+                f.range_before_m,
+                f.range_after_m,
+            );
+        }
+    }
+    if !misses {
+        println!(
+            "{runs} sweeps, {false_alarms} false features ({:.3} a sweep): {first} before the first transition, {far} beyond 2.5 m, {cusum} decided by the CUSUM",
+            f64::from(false_alarms) / f64::from(runs.max(1))
+        );
+    }
+}
