@@ -72,20 +72,10 @@ fn tremor_stationary(sigma_rad: f64) -> Matrix2<f64> {
 }
 
 /// The transition over one step, `I` but for `[1,2] = dt`, `[1,3] = dt^2/2`, `[2,3] = dt` and
-/// the tremor's 2x2 block `[4..6, 4..6]`, with products that skip its structural zeros.
-///
-/// The products give the dense ones' results to the bit: they sum the same nonzero terms in the
-/// same order (nalgebra's `gemm`, `gemv` and `dot` add the terms of each entry one by one, in
-/// the order of the inner index), and a term that is `0 * finite` (a signed zero) changes such a
-/// sum only in the sign of a zero result. So each product checks that its inputs are finite (and
-/// far from overflowing, [`moderate`]) and its results nonzero and finite, and otherwise falls
-/// back to the dense product (a new track's
-/// covariance has exact zeros until its first correction). On a Cortex-M4F, where every `f64`
-/// operation is a software routine, the dense 6x6 products were most of the range-only model's
-/// cost.
-///
-/// Where `f64` is done in hardware the dense products are faster than the checks: [`SOFT_F64`]
-/// picks the sparse ones only where it is done in software.
+/// the tremor's 2x2 block `[4..6, 4..6]`, with products that skip its structural zeros: on a
+/// Cortex-M4F, where every `f64` operation is a software routine, the dense 6x6 products were
+/// most of the model's cost, and on a PC the sparse ones are faster too. Every build runs the
+/// same products, so the firmware's results are the host's.
 #[derive(Clone, Copy, Debug)]
 struct Transition {
     dt: f64,
@@ -93,164 +83,86 @@ struct Transition {
     ft: Matrix2<f64>,
 }
 
-/// Whether to use the sparse products: in a build with `--cfg vcane_soft_f64`, for a processor
-/// that does `f64` in software (the firmware's Cortex-M4F build sets it: its FPU is
-/// single-precision). Where the FPU does `f64` (a PC, a Cortex-M7) the dense products, with no
-/// checks, are faster: the code for them is the dense expressions as they were.
-const SOFT_F64: bool = cfg!(vcane_soft_f64);
-
-/// Whether `x` is finite (a bit test: cheaper than a comparison in software floating point).
-fn finite(x: f64) -> bool {
-    x.to_bits() & 0x7ff0_0000_0000_0000 != 0x7ff0_0000_0000_0000
-}
-
-/// Whether `x` is finite and not zero.
-fn finite_nonzero(x: f64) -> bool {
-    finite(x) & (x.to_bits() << 1 != 0)
-}
-
-/// Whether `|x| < 2^300` (so finite): no product of three such factors, nor a sum of a few of
-/// them, overflows (a skipped `0 * v` with `v` an overflowed intermediate would be NaN in the
-/// dense product).
-fn moderate(x: f64) -> bool {
-    (x.to_bits() >> 52) & 0x7ff < 1023 + 300
-}
-
-/// Whether every value is [`moderate`] (without branches, so that it vectorises where it can).
-fn all_finite(v: &[f64]) -> bool {
-    v.iter().fold(true, |ok, &x| ok & moderate(x))
-}
-
-/// Whether every value is finite and not zero.
-fn all_finite_nonzero(v: &[f64]) -> bool {
-    v.iter().fold(true, |ok, &x| ok & finite_nonzero(x))
-}
-
 impl Transition {
-    fn coefficients_finite(&self) -> bool {
-        moderate(self.dt) & moderate(self.half_dt2) & all_finite(self.ft.as_slice())
-    }
-
-    /// `F x`, `f` the dense `F`.
-    fn apply(&self, x: &Vs, f: &Ms) -> Vs {
-        self.apply_sparse(x).unwrap_or_else(|| f * x)
-    }
-
-    /// `F x` without the zeros, when that is exactly the dense product.
-    fn apply_sparse(&self, x: &Vs) -> Option<Vs> {
+    /// `F x`.
+    fn apply(&self, x: &Vs) -> Vs {
         let (dt, h, ft) = (self.dt, self.half_dt2, &self.ft);
-        if !(self.coefficients_finite() & all_finite(x.as_slice())) {
-            return None;
-        }
-        let y = Vs::new(
+        Vs::new(
             x[0],
             x[1] + dt * x[2] + h * x[3],
             x[2] + dt * x[3],
             x[3],
             ft[(0, 0)] * x[4] + ft[(0, 1)] * x[5],
             ft[(1, 0)] * x[4] + ft[(1, 1)] * x[5],
-        );
-        all_finite_nonzero(y.as_slice()).then_some(y)
+        )
     }
 
-    /// `F P F^T`, `f` the dense `F`.
-    fn propagate(&self, p: &Ms, f: &Ms) -> Ms {
-        self.propagate_sparse(p).unwrap_or_else(|| f * p * f.transpose())
-    }
-
-    /// `F P F^T` without the zeros, when that is exactly the dense product.
-    fn propagate_sparse(&self, p: &Ms) -> Option<Ms> {
+    /// `F P F^T` of a symmetric `P`: the upper triangle, mirrored (so exactly symmetric).
+    fn propagate(&self, p: &Ms) -> Ms {
         let (dt, h, ft) = (self.dt, self.half_dt2, &self.ft);
-        if !(self.coefficients_finite() & all_finite(p.as_slice())) {
-            return None;
-        }
-        // A = F P, row by row.
+        // Row `i` of `F` applied to column `j` of `P` (`(F P)[i, j]`).
+        let fp = |i: usize, j: usize| match i {
+            1 => p[(1, j)] + dt * p[(2, j)] + h * p[(3, j)],
+            2 => p[(2, j)] + dt * p[(3, j)],
+            4 => ft[(0, 0)] * p[(4, j)] + ft[(0, 1)] * p[(5, j)],
+            5 => ft[(1, 0)] * p[(4, j)] + ft[(1, 1)] * p[(5, j)],
+            _ => p[(i, j)],
+        };
         let mut a = Ms::zeros();
         for j in 0..6 {
-            a[(0, j)] = p[(0, j)];
-            a[(1, j)] = p[(1, j)] + dt * p[(2, j)] + h * p[(3, j)];
-            a[(2, j)] = p[(2, j)] + dt * p[(3, j)];
-            a[(3, j)] = p[(3, j)];
-            a[(4, j)] = ft[(0, 0)] * p[(4, j)] + ft[(0, 1)] * p[(5, j)];
-            a[(5, j)] = ft[(1, 0)] * p[(4, j)] + ft[(1, 1)] * p[(5, j)];
+            for i in 0..6 {
+                a[(i, j)] = fp(i, j);
+            }
         }
-        // A F^T, column by column.
+        // `(F P) F^T`: row `j` of `F` applied to row `i` of `F P`.
         let mut r = Ms::zeros();
-        for i in 0..6 {
-            r[(i, 0)] = a[(i, 0)];
-            r[(i, 1)] = a[(i, 1)] + a[(i, 2)] * dt + a[(i, 3)] * h;
-            r[(i, 2)] = a[(i, 2)] + a[(i, 3)] * dt;
-            r[(i, 3)] = a[(i, 3)];
-            r[(i, 4)] = a[(i, 4)] * ft[(0, 0)] + a[(i, 5)] * ft[(0, 1)];
-            r[(i, 5)] = a[(i, 4)] * ft[(1, 0)] + a[(i, 5)] * ft[(1, 1)];
+        for j in 0..6 {
+            for i in 0..=j {
+                let v = match j {
+                    1 => a[(i, 1)] + dt * a[(i, 2)] + h * a[(i, 3)],
+                    2 => a[(i, 2)] + dt * a[(i, 3)],
+                    4 => ft[(0, 0)] * a[(i, 4)] + ft[(0, 1)] * a[(i, 5)],
+                    5 => ft[(1, 0)] * a[(i, 4)] + ft[(1, 1)] * a[(i, 5)],
+                    _ => a[(i, j)],
+                };
+                r[(i, j)] = v;
+                r[(j, i)] = v;
+            }
         }
-        all_finite_nonzero(r.as_slice()).then_some(r)
+        r
     }
 }
 
-/// Products with the observation gradient `g = [g0, g1, 0, 0, g4, 0]` (what
-/// [`RangeOnly::observe`] returns) that skip its zeros, exact as the [`Transition`]'s are: each
-/// `*_sparse` one gives `None` unless its inputs are finite, `g`'s zeros are `+0` and its results
-/// nonzero and finite.
-fn grad_finite(g: &Vs) -> bool {
-    (g[2].to_bits() | g[3].to_bits() | g[5].to_bits() == 0) & all_finite(g.as_slice())
+/// The gradient of the predicted range, `[1/c, s, 0, 0, s, 0]` with `s = rho sin / cos^2`
+/// ([`RangeOnly::observe`]): the tremor adds to the angle, so its slope is the angle's.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Grad {
+    inv_cos: f64,
+    slope: f64,
 }
 
-/// `P g`.
-fn mul_grad(p: &Ms, g: &Vs) -> Vs {
-    mul_grad_sparse(p, g).unwrap_or_else(|| p * g)
-}
-
-fn mul_grad_sparse(p: &Ms, g: &Vs) -> Option<Vs> {
-    if !(grad_finite(g) & all_finite(p.as_slice())) {
-        return None;
+impl Grad {
+    /// `g . v`.
+    fn dot(&self, v: &Vs) -> f64 {
+        self.inv_cos * v[0] + self.slope * (v[1] + v[4])
     }
-    let mut y = Vs::zeros();
-    for i in 0..6 {
-        y[i] = p[(i, 0)] * g[0] + p[(i, 1)] * g[1] + p[(i, 4)] * g[4];
+
+    /// `P g`, from `P`'s column 0 and the sum of its columns 1 and 4 (see [`Columns`]).
+    fn times(&self, c: &Columns) -> Vs {
+        c.first * self.inv_cos + c.angle * self.slope
     }
-    all_finite_nonzero(y.as_slice()).then_some(y)
 }
 
-/// `g . v`.
-fn dot_grad(g: &Vs, v: &Vs) -> f64 {
-    dot_grad_sparse(g, v).unwrap_or_else(|| g.dot(v))
+/// The columns of a covariance that its products with a [`Grad`] need.
+struct Columns {
+    first: Vs,
+    angle: Vs,
 }
 
-fn dot_grad_sparse(g: &Vs, v: &Vs) -> Option<f64> {
-    if !(grad_finite(g) & all_finite(v.as_slice())) {
-        return None;
+impl Columns {
+    fn of(p: &Ms) -> Self {
+        Columns { first: p.column(0).into_owned(), angle: p.column(1) + p.column(4) }
     }
-    let d = g[0] * v[0] + g[1] * v[1] + g[4] * v[4];
-    finite_nonzero(d).then_some(d)
-}
-
-/// `g^T P g`.
-fn quad_grad(p: &Ms, g: &Vs) -> f64 {
-    quad_grad_sparse(p, g).unwrap_or_else(|| (g.transpose() * p * g)[0])
-}
-
-fn quad_grad_sparse(p: &Ms, g: &Vs) -> Option<f64> {
-    if !(grad_finite(g) & all_finite(p.as_slice())) {
-        return None;
-    }
-    // `g^T P` entry by entry, then times `g`, as the dense products sum them.
-    let row = |j: usize| g[0] * p[(0, j)] + g[1] * p[(1, j)] + g[4] * p[(4, j)];
-    let s = row(0) * g[0] + row(1) * g[1] + row(4) * g[4];
-    finite_nonzero(s).then_some(s)
-}
-
-/// `(P + P^T) / 2`, each pair of entries computed once (the sum is the same either way round).
-fn symmetrised_pairs(p: &Ms) -> Ms {
-    let mut r = Ms::zeros();
-    for j in 0..6 {
-        for i in 0..=j {
-            let v = 0.5 * (p[(i, j)] + p[(j, i)]);
-            r[(i, j)] = v;
-            r[(j, i)] = v;
-        }
-    }
-    r
 }
 
 /// Number of hypotheses in the bank.
@@ -321,7 +233,7 @@ struct Hyp {
 struct Prior {
     x: Vs,
     p: Ms,
-    grad: Vs,
+    grad: Grad,
     h: f64,
     s: f64,
 }
@@ -484,7 +396,7 @@ impl RangeOnly {
     }
 
     /// Predicted range and its gradient for a state.
-    fn observe(&self, x: &Vs) -> Option<(f64, Vs)> {
+    fn observe(&self, x: &Vs) -> Option<(f64, Grad)> {
         let (rho, psi) = (x[0], x[1] + x[4]);
         let (s, c) = libm::sincos(psi);
         if c < 0.03 || !(rho >= RHO_MIN_M) {
@@ -498,7 +410,7 @@ impl RangeOnly {
         let ic = 1.0 / c;
         let h = rho * ic - self.offset_forward_m;
         let slope = rho * s * ic * ic;
-        (h > 0.0).then_some((h, Vs::from_column_slice(&[ic, slope, 0.0, 0.0, slope, 0.0])))
+        (h > 0.0).then_some((h, Grad { inv_cos: ic, slope }))
     }
 
     /// The hand's speed the jerk noise is relative to, radians per second.
@@ -666,42 +578,36 @@ impl PlaneModel for RangeOnly {
 
     fn predict(&mut self, _pitch_rad: Option<f64>) -> Option<Prediction> {
         let dt = self.elapsed(self.state_s);
-        let mut f = Ms::identity();
-        f[(1, 2)] = dt;
-        f[(1, 3)] = 0.5 * dt * dt;
-        f[(2, 3)] = dt;
         let (ft, qt) = tremor_step(dt, self.tremor_rad);
-        f.fixed_view_mut::<2, 2>(4, 4).copy_from(&ft);
-        let sparse = Transition { dt, half_dt2: f[(1, 3)], ft };
+        let f = Transition { dt, half_dt2: 0.5 * dt * dt, ft };
         // The acceleration is a random walk: slowing from a speed `w` to a standstill over a time
         // `T = TURN_RAD / w` takes a deceleration of `w / T`, which a random walk of intensity
         // `w / T^1.5` (per square-root second) reaches within about `T`.
         let w = self.speed_scale();
-        let jerk = self.turn_jerk * w * libm::pow(w / TURN_RAD, 1.5);
+        let u = w / TURN_RAD;
+        let jerk = self.turn_jerk * w * u * libm::sqrt(u);
         let jerk2 = jerk * jerk * dt;
         let (mut mean, mut second, mut wsum) = (0.0, 0.0, 0.0);
         for k in 0..BANK {
-            let hyp = self.bank[k];
-            if hyp.w <= 0.0 {
+            let (weight, x, p) = (self.bank[k].w, &self.bank[k].x, &self.bank[k].p);
+            if weight <= 0.0 {
                 continue;
             }
-            let (xp, mut pp) = if SOFT_F64 {
-                (sparse.apply(&hyp.x, &f), sparse.propagate(&hyp.p, &f))
-            } else {
-                (f * hyp.x, f * hyp.p * f.transpose())
-            };
+            let (xp, mut pp) = (f.apply(x), f.propagate(p));
             let q = self.rate_noise * xp[2];
             pp[(2, 2)] += q * q * dt;
             pp[(3, 3)] += jerk2;
-            let mut block = pp.fixed_view_mut::<2, 2>(4, 4);
-            block += qt;
+            pp[(4, 4)] += qt[(0, 0)];
+            pp[(4, 5)] += qt[(0, 1)];
+            pp[(5, 4)] += qt[(0, 1)];
+            pp[(5, 5)] += qt[(1, 1)];
             match self.observe(&xp) {
                 Some((h, g)) => {
-                    let s = if SOFT_F64 { quad_grad(&pp, &g) } else { (g.transpose() * pp * g)[0] };
+                    let s = g.dot(&g.times(&Columns::of(&pp)));
                     self.bank[k].prior = Some(Prior { x: xp, p: pp, grad: g, h, s });
-                    mean += hyp.w * h;
-                    second += hyp.w * (s + h * h);
-                    wsum += hyp.w;
+                    mean += weight * h;
+                    second += weight * (s + h * h);
+                    wsum += weight;
                 }
                 None => self.bank[k] = DEAD,
             }
@@ -733,19 +639,13 @@ impl PlaneModel for RangeOnly {
             var[k] = s + r_m2;
             expo[k] = -0.5 * nu * nu / var[k];
             // Iterated EKF: re-linearise at the updated state.
+            let cols = Columns::of(&pp);
             let (mut x, mut g, mut hx) = (xp, grad, h);
-            let mut gain = Vs::zeros();
-            let mut ph = pp * g;
+            let (mut ph, mut denom) = (Vs::zeros(), 1.0);
             for _ in 0..3 {
-                let next = if SOFT_F64 {
-                    ph = mul_grad(&pp, &g);
-                    gain = ph / (dot_grad(&g, &ph) + r_m2);
-                    xp + gain * (z_m - hx - dot_grad(&g, &(xp - x)))
-                } else {
-                    ph = pp * g;
-                    gain = ph / (g.dot(&ph) + r_m2);
-                    xp + gain * (z_m - hx - g.dot(&(xp - x)))
-                };
+                ph = g.times(&cols);
+                denom = g.dot(&ph) + r_m2;
+                let next = xp + ph * ((z_m - hx - g.dot(&(xp - x))) / denom);
                 let step = libm::fabs(next[1] - x[1]) + libm::fabs(next[0] - x[0]) / next[0];
                 match self.observe(&next) {
                     Some((h2, g2)) => {
@@ -760,10 +660,17 @@ impl PlaneModel for RangeOnly {
                 }
             }
             filtered[k] = hx;
-            let p = pp - gain * ph.transpose();
+            // `P - K (P g)^T` with `K = P g / denom`: symmetric, so the upper triangle, mirrored.
             let hyp = &mut self.bank[k];
             hyp.x = x;
-            hyp.p = if SOFT_F64 { symmetrised_pairs(&p) } else { 0.5 * (p + p.transpose()) };
+            for j in 0..6 {
+                let c = ph[j] / denom;
+                for i in 0..=j {
+                    let v = pp[(i, j)] - ph[i] * c;
+                    hyp.p[(i, j)] = v;
+                    hyp.p[(j, i)] = v;
+                }
+            }
         }
         let best = expo.iter().fold(f64::NEG_INFINITY, |a, &b| a.max(b));
         let mut total = 0.0;
@@ -792,7 +699,8 @@ impl PlaneModel for RangeOnly {
             omega += w * hyp.x[2].abs();
             omega_var += w * hyp.p[(2, 2)];
         }
-        let lead = self.bank.iter().fold(DEAD, |a, h| if h.w > a.w { *h } else { a });
+        let lead_k = (0..BANK).fold(0, |a, k| if self.bank[k].w > self.bank[a].w { k } else { a });
+        let lead = &self.bank[lead_k];
         self.hand = Some(HandAngle {
             t_s: self.now_s,
             psi: lead.x[1],
@@ -844,73 +752,46 @@ impl PlaneModel for RangeOnly {
 mod tests {
     use super::*;
 
-    /// The sparse products give the dense ones' bits whenever they answer, on random
-    /// covariances and states with exact zeros (of both signs), tiny, huge and non-finite
-    /// entries mixed in; and they do answer on ordinary ones.
+    /// The structured products are the dense ones (to rounding) on random symmetric
+    /// covariances, transitions and states.
     #[test]
-    fn the_sparse_products_are_the_dense_ones_to_the_bit() {
+    fn the_structured_products_are_the_dense_ones() {
         let mut seed = 0x9E37_79B9_7F4A_7C15u64;
-        let mut next = || {
+        let mut value = || {
             seed ^= seed << 13;
             seed ^= seed >> 7;
             seed ^= seed << 17;
-            seed
+            let u = (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5;
+            u * libm::exp(10.0 * u)
         };
-        let mut value = |special: bool| -> f64 {
-            let r = next();
-            let u = (r >> 11) as f64 / (1u64 << 53) as f64 - 0.5;
-            match (special, r % 16) {
-                (true, 0) => 0.0,
-                (true, 1) => -0.0,
-                (true, 2) => 1e-300 * u,
-                (true, 3) => 1e300 * u,
-                (true, 6) => 1e80 * u,
-                (true, 7) => 1e-80 * u,
-                (true, 4) if r % 64 == 4 => f64::INFINITY,
-                (true, 5) if r % 64 == 5 => f64::NAN,
-                _ => u * libm::exp(10.0 * u),
-            }
+        let close = |a: &[f64], b: &[f64]| {
+            let scale = b.iter().fold(1e-300f64, |m, v| m.max(v.abs()));
+            a.iter().zip(b).all(|(x, y)| (x - y).abs() <= 1e-12 * scale)
         };
-        let (mut answered, mut ordinary) = (0, 0);
-        for round in 0..20_000 {
-            let special = round % 2 == 1;
-            let ft = Matrix2::from_fn(|_, _| value(special && round % 8 == 1));
-            let dt = value(false).abs() + 1e-3;
+        for round in 0..10_000 {
+            let ft = Matrix2::from_fn(|_, _| value());
+            let dt = value().abs() + 1e-3;
             let mut dense = Ms::identity();
             dense[(1, 2)] = dt;
             dense[(1, 3)] = 0.5 * dt * dt;
             dense[(2, 3)] = dt;
             dense.fixed_view_mut::<2, 2>(4, 4).copy_from(&ft);
             let f = Transition { dt, half_dt2: dense[(1, 3)], ft };
-            let p = Ms::from_fn(|_, _| value(special));
-            let x = Vs::from_fn(|_, _| value(special));
-            let mut g = Vs::from_fn(|_, _| value(special));
-            g[2] = 0.0;
-            g[3] = 0.0;
-            g[5] = 0.0;
-            let bits = |m: &[f64]| m.iter().map(|v| v.to_bits()).collect::<Vec<_>>();
-            let checks = [
-                f.apply_sparse(&x).map(|y| (bits(y.as_slice()), bits((dense * x).as_slice()))),
-                f.propagate_sparse(&p)
-                    .map(|r| (bits(r.as_slice()), bits((dense * p * dense.transpose()).as_slice()))),
-                mul_grad_sparse(&p, &g).map(|y| (bits(y.as_slice()), bits((p * g).as_slice()))),
-                dot_grad_sparse(&g, &x).map(|d| (bits(&[d]), bits(&[g.dot(&x)]))),
-                quad_grad_sparse(&p, &g).map(|s| (bits(&[s]), bits(&[(g.transpose() * p * g)[0]]))),
-            ];
-            for (k, c) in checks.iter().enumerate() {
-                if let Some((sparse, dense)) = c {
-                    assert_eq!(sparse, dense, "round {round}, product {k}");
-                    answered += 1;
-                    ordinary += !special as u32;
-                }
-            }
-            let sym = symmetrised_pairs(&p);
-            let half_sum = 0.5 * (p + p.transpose());
-            assert_eq!(bits(sym.as_slice()), bits(half_sum.as_slice()), "round {round}");
+            let a = Ms::from_fn(|_, _| value());
+            let p = a * a.transpose();
+            let x = Vs::from_fn(|_, _| value());
+            let g = Grad { inv_cos: value(), slope: value() };
+            let gd = Vs::new(g.inv_cos, g.slope, 0.0, 0.0, g.slope, 0.0);
+            let fpf = f.propagate(&p);
+            assert_eq!(fpf, fpf.transpose(), "round {round}");
+            assert!(close(f.apply(&x).as_slice(), (dense * x).as_slice()), "round {round}");
+            assert!(close(fpf.as_slice(), (dense * p * dense.transpose()).as_slice()), "round {round}");
+            assert!(close(g.times(&Columns::of(&p)).as_slice(), (p * gd).as_slice()), "round {round}");
+            assert!(
+                close(&[g.dot(&x)], &[gd.dot(&x)])
+                    || (g.dot(&x) - gd.dot(&x)).abs() < 1e-12 * x.amax() * gd.amax()
+            );
         }
-        // Ordinary inputs take the sparse path (five products in 10,000 rounds).
-        assert!(ordinary > 49_000, "{ordinary} of the ordinary products answered");
-        assert!(answered > ordinary, "{answered}");
     }
 
     #[test]
