@@ -32,6 +32,7 @@ fn cfg(rule: DecisionRule) -> TrackerConfig {
         max_gap_samples: 2,
         cusum: Cusum::DEFAULT,
         max_feature_range_m: f64::INFINITY,
+        return_window_s: 0.0,
     }
 }
 

@@ -1119,7 +1119,11 @@ impl HazardFinder {
             offset_forward_m: cfg.offset_forward_m,
             noise,
             pitch_sigma_rad: tuned::PITCH_SIGMA_RAD,
-        });
+        })
+        // Surfaces, not edge cues: a beam back on the last surface starts a new one here
+        // (`vcane eval --suite hazards --split tune`: returns cost a point of first hazards
+        // right and 4 of quiet floors on the walking traces with pitch).
+        .with_return_window_s(0.0);
         HazardFinder { tracker, discoverer: Discoverer::new(cfg), last: None }
     }
 

@@ -137,6 +137,15 @@ pub enum FeatureKind {
 }
 
 impl FeatureKind {
+    /// The edge crossed the other way.
+    pub fn reversed(self) -> FeatureKind {
+        match self {
+            FeatureKind::JumpNearer => FeatureKind::JumpFarther,
+            FeatureKind::JumpFarther => FeatureKind::JumpNearer,
+            FeatureKind::Crease => FeatureKind::Crease,
+        }
+    }
+
     /// Snake-case name, as in the JSON formats.
     pub fn name(self) -> &'static str {
         match self {
@@ -234,6 +243,31 @@ pub struct TrackerConfig {
     /// beyond the cane's working range a range-only model sees the floor at a grazing angle, where
     /// tremor and noise swamp the profile's shape. `f64::INFINITY` reports everything.
     pub max_feature_range_m: f64,
+    /// After a confirmed feature, how long the old surface's track is kept, seconds: a sample
+    /// that fits it again while the new track is starting (or fails the new one) is the beam
+    /// back on the old surface (a wobble or a turnaround across the edge), a feature of the
+    /// opposite kind, and the old track goes on. 0 disables it.
+    pub return_window_s: f64,
+}
+
+/// How far back across the edge the beam must be to be back on the old surface, radians (a
+/// standing hand's tremor dithers the beam across an edge by a few tenths of a degree).
+const RETURN_MARGIN_RAD: f64 = RETURN_MARGIN_TUNE_DEG * (core::f64::consts::PI / 180.0);
+const RETURN_MARGIN_TUNE_DEG: f64 = 1.5;
+
+/// The old surface's track after a feature (see [`TrackerConfig::return_window_s`]).
+#[derive(Clone, Copy, Debug)]
+struct Previous<M> {
+    model: M,
+    /// The feature that left it.
+    kind: FeatureKind,
+    /// Until when it is kept, seconds.
+    until_t_s: f64,
+    /// Where the edge was crossed (pitch, or index when unknown) and on which side of it the
+    /// old surface lies (the sign of the last position on it from the edge): only a beam
+    /// back on that side is back on the old surface.
+    edge_pos: f64,
+    old_side: f64,
 }
 
 /// Parameters of the crease drift test.
@@ -289,6 +323,11 @@ impl History {
         *self = History::EMPTY;
     }
 
+    /// The newest sample's range.
+    fn last_z(&self) -> Option<f64> {
+        self.next.checked_sub(1).and_then(|k| self.items[k % HISTORY]).map(|c| c.z_m)
+    }
+
     /// Samples with index >= `from`, oldest first.
     fn since(&self, from: u64) -> impl Iterator<Item = Candidate> + '_ {
         let n = self.next.min(HISTORY);
@@ -331,9 +370,10 @@ pub struct Tracker<M: PlaneModel> {
     history: History,
     up: Side,
     down: Side,
+    previous: Option<Previous<M>>,
 }
 
-impl<M: PlaneModel> Tracker<M> {
+impl<M: PlaneModel + Clone> Tracker<M> {
     /// A tracker over `model`.
     pub fn new(model: M, cfg: TrackerConfig) -> Self {
         let gate = stats::chi2_1dof_threshold(cfg.gate_probability);
@@ -350,7 +390,15 @@ impl<M: PlaneModel> Tracker<M> {
             history: History::EMPTY,
             up: Side::default(),
             down: Side::default(),
+            previous: None,
         }
+    }
+
+    /// The same tracker with another [`TrackerConfig::return_window_s`] (0 disables returns).
+    pub fn with_return_window_s(mut self, window_s: f64) -> Self {
+        self.cfg.return_window_s = window_s;
+        self.previous = None;
+        self
     }
 
     /// The settings.
@@ -370,8 +418,84 @@ impl<M: PlaneModel> Tracker<M> {
         self.up = Side::default();
         self.down = Side::default();
         self.pending = None;
+        self.previous = None;
         for c in samples {
             self.feed(c);
+        }
+    }
+
+    /// The old surface's prediction for this sample and its normalised innovation, while it
+    /// is kept (see [`TrackerConfig::return_window_s`]).
+    fn previous_fit(&mut self, this: &Candidate, s: &RangeSample) -> Option<(Prediction, f64)> {
+        let prev = self.previous.as_mut()?;
+        let pos = this.pitch_rad.unwrap_or(this.index as f64);
+        if !(s.t_s <= prev.until_t_s) {
+            self.previous = None;
+            return None;
+        }
+        prev.model.at_sample(this.index, s.t_s, s.accel_m_s2);
+        let Some(p) = prev.model.predict(s.pitch_rad) else {
+            self.previous = None;
+            return None;
+        };
+        if !((pos - prev.edge_pos) * libm::copysign(1.0, prev.old_side) > RETURN_MARGIN_RAD) {
+            return None; // still beyond the edge: not back (the old track coasts on)
+        }
+        let nu = this.z_m - p.range_m;
+        Some((p, nu * nu / (p.variance_m2 + this.r_m2)))
+    }
+
+    /// Whether the sample is the beam back on the old surface: it fits the old track, and the
+    /// new track is not ready or fits it worse (`nis_new`).
+    fn is_return(&self, old: Option<(Prediction, f64)>, nis_new: Option<f64>) -> bool {
+        old.is_some_and(|(_, nis_old)| nis_old <= self.gate && nis_new.is_none_or(|n| n > self.gate))
+    }
+
+    /// The beam is back on the old surface: the old track goes on from this sample, the new one
+    /// is kept in its place, and the feature is the last one reversed.
+    fn take_return(
+        &mut self,
+        this: &mut Candidate,
+        old: Option<(Prediction, f64)>,
+        new_pred_m: Option<f64>,
+    ) -> Option<Feature> {
+        let ((old, _), mut prev) = (old?, self.previous.take()?);
+        prev.model.correct(this.z_m, this.r_m2);
+        // A sample that failed the new track just before was already back over the edge.
+        let first = self.pending.unwrap_or(*this);
+        let kind = prev.kind.reversed();
+        let before_m = new_pred_m.or(self.history.last_z()).unwrap_or(this.z_m);
+        let mut newer = core::mem::replace(&mut self.model, prev.model);
+        self.history.clear();
+        self.up = Side::default();
+        self.down = Side::default();
+        self.pending = None;
+        self.last_pos = Some(this.pitch_rad.unwrap_or(this.index as f64));
+        this.predicted_m = old.range_m;
+        this.innovation_m = this.z_m - old.range_m;
+        self.history.push(*this);
+        if newer.ready() {
+            if new_pred_m.is_some() {
+                newer.coast();
+            }
+            let pos = this.pitch_rad.unwrap_or(this.index as f64);
+            // The new surface lies beyond the edge: the other side of it from here.
+            self.previous = Some(Previous {
+                model: newer,
+                kind,
+                until_t_s: this.t_s + self.cfg.return_window_s,
+                edge_pos: prev.edge_pos,
+                old_side: prev.edge_pos - pos,
+            });
+        }
+        let f = Feature { range_before_m: before_m, ..feature(&first, this.index, this.t_s, kind) };
+        self.reportable(this).then_some(f)
+    }
+
+    /// The old surface's track follows a sample that was not a return to it.
+    fn previous_coasts(&mut self) {
+        if let Some(prev) = &mut self.previous {
+            prev.model.coast();
         }
     }
 
@@ -416,6 +540,12 @@ impl<M: PlaneModel> Tracker<M> {
                 self.gap += 1;
                 if self.gap > self.cfg.max_gap_samples {
                     self.restart([]);
+                    self.previous = None;
+                }
+                if let Some(prev) = &mut self.previous {
+                    prev.model.at_sample(index, s.t_s, s.accel_m_s2);
+                    let _ = prev.model.predict(s.pitch_rad);
+                    prev.model.coast();
                 }
                 if self.model.ready() {
                     // Advance the time-indexed model across the missing sample.
@@ -441,7 +571,14 @@ impl<M: PlaneModel> Tracker<M> {
             predicted_m: z,
             innovation_m: 0.0,
         };
+        let old = self.previous_fit(&this, s);
         if !self.model.ready() {
+            if self.is_return(old, None) {
+                step.feature = self.take_return(&mut this, old, None);
+                step.status = if step.feature.is_some() { Status::Decided } else { Status::Tracking };
+                return step;
+            }
+            self.previous_coasts();
             self.pending = None;
             self.feed(this);
             step.status = Status::Initialising;
@@ -449,6 +586,11 @@ impl<M: PlaneModel> Tracker<M> {
         }
         self.model.at_sample(index, s.t_s, s.accel_m_s2);
         let Some(pred) = self.model.predict(s.pitch_rad) else {
+            if self.is_return(old, None) {
+                step.feature = self.take_return(&mut this, old, None);
+                step.status = if step.feature.is_some() { Status::Decided } else { Status::Tracking };
+                return step;
+            }
             // The model cannot predict here (the beam leaves the plane): start again.
             self.restart([this]);
             step.status = Status::Initialising;
@@ -459,6 +601,12 @@ impl<M: PlaneModel> Tracker<M> {
         let nis = nu * nu / s2;
         step.predicted_m = Some(pred.range_m);
         step.nis = Some(nis);
+        if self.is_return(old, Some(nis)) {
+            step.feature = self.take_return(&mut this, old, Some(pred.range_m));
+            step.status = if step.feature.is_some() { Status::Decided } else { Status::Tracking };
+            return step;
+        }
+        self.previous_coasts();
         this.predicted_m = pred.range_m;
         this.innovation_m = nu;
         let pass = nis <= if self.pending.is_some() { self.confirm_gate } else { self.gate };
@@ -510,7 +658,17 @@ impl<M: PlaneModel> Tracker<M> {
                 } else {
                     step.status = Status::Initialising;
                 }
+                let (old, last_pos) = (self.model.clone(), self.last_pos);
                 self.restart([c, this]);
+                if let Some(last) = last_pos.filter(|_| self.cfg.return_window_s > 0.0) {
+                    self.previous = Some(Previous {
+                        model: old,
+                        kind,
+                        until_t_s: s.t_s + self.cfg.return_window_s,
+                        edge_pos: c_pos,
+                        old_side: last - c_pos,
+                    });
+                }
             }
         }
         step

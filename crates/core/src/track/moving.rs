@@ -985,6 +985,7 @@ mod tests {
                 max_gap_samples: 2,
                 cusum: Cusum::DEFAULT,
                 max_feature_range_m: f64::INFINITY,
+                return_window_s: 0.0,
             },
         );
         // A 3 cm bob at 1.9 Hz, sampled at 100 Hz; the beam on a floor for 0.3 s, then above the

@@ -12,6 +12,7 @@ fn cfg(rule: DecisionRule) -> TrackerConfig {
         max_gap_samples: 2,
         cusum: Cusum::OFF,
         max_feature_range_m: f64::INFINITY,
+        return_window_s: 0.0,
     }
 }
 
@@ -143,4 +144,48 @@ fn range_only_follows_a_smooth_turnaround_only_when_the_speed_may_change() {
     assert!(features(0.0) > 0, "the rigid model should be fooled here");
     // ...one that lets the speed change smoothly follows it through the reversal.
     assert_eq!(features(1.0), 0);
+}
+
+/// Floor at 1 m below the pivot and a wall at 2 m, swept up past the wall's foot by `over`
+/// samples of 1 deg, then back down: the beam crosses the edge twice.
+fn floor_wall_and_back(over: usize) -> (Vec<RangeSample>, usize) {
+    let (up, edge) = floor_then_wall(64);
+    let mut out: Vec<RangeSample> = up[..edge + over].to_vec();
+    for k in 0..12 {
+        let th = up[edge + over - 2 - k].pitch_rad.unwrap();
+        let (floor, wall) = (-1.0 / libm::sin(th), 2.0 / libm::cos(th));
+        out.push(RangeSample::new(out.len() as f64 * 0.05, floor.min(wall)).with_pitch(th));
+    }
+    (out, edge)
+}
+
+#[test]
+fn a_beam_back_on_the_old_surface_goes_on_with_the_old_track() {
+    let (samples, edge) = floor_wall_and_back(3);
+    // On the way back: the wall down to the edge, then the floor 1 deg below it (inside the
+    // tremor's margin: it fails the wall's track), then 2 deg below (back, beyond the margin).
+    let back = edge + 2 * 3;
+    assert!(samples[back].pitch_rad.unwrap() < (-60.0 + edge as f64 - 1.5).to_radians());
+    let cfg = TrackerConfig { return_window_s: 0.3, ..cfg(DecisionRule::Confirm) };
+    let mut t = Tracker::new(KnownAngle::new(0.0, 0.0, 0.0, 0.0), cfg);
+    let steps: Vec<Step> = samples.iter().map(|s| t.push(s)).collect();
+    let feats: Vec<Feature> = steps.iter().filter_map(|s| s.feature).collect();
+    assert_eq!(feats.len(), 2, "{feats:?}");
+    assert_eq!((feats[0].index as usize, feats[0].kind), (edge, FeatureKind::Crease));
+    // The crossing back starts at the sample that failed the wall, decided where the beam is
+    // back, and the floor's old track goes on from there.
+    assert_eq!((feats[1].index as usize, feats[1].decided_index as usize), (back - 1, back), "{feats:?}");
+    assert_eq!(feats[1].kind, FeatureKind::Crease);
+    assert_eq!(steps[back].status, Status::Decided);
+    assert!(steps[back + 1..].iter().all(|s| s.status == Status::Tracking), "{:?}", &steps[back..]);
+}
+
+#[test]
+fn a_beam_that_stays_beyond_the_edge_is_not_back() {
+    let (samples, edge) = floor_then_wall(50);
+    let cfg = TrackerConfig { return_window_s: 10.0, ..cfg(DecisionRule::Confirm) };
+    let mut t = Tracker::new(KnownAngle::new(0.0, 0.0, 0.0, 0.0), cfg);
+    let feats: Vec<Feature> = samples[..50].iter().filter_map(|s| t.push(s).feature).collect();
+    assert_eq!(feats.len(), 1, "{feats:?}");
+    assert_eq!(feats[0].index as usize, edge);
 }
