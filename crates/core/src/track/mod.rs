@@ -660,7 +660,9 @@ impl<M: PlaneModel + Clone> Tracker<M> {
                 }
                 let (old, last_pos) = (self.model.clone(), self.last_pos);
                 self.restart([c, this]);
-                if let Some(last) = last_pos.filter(|_| self.cfg.return_window_s > 0.0) {
+                // Without a pitch there is no side of the edge to come back to.
+                let keep = self.cfg.return_window_s > 0.0 && c.pitch_rad.is_some();
+                if let Some(last) = last_pos.filter(|_| keep) {
                     self.previous = Some(Previous {
                         model: old,
                         kind,
