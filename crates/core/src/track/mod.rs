@@ -9,7 +9,10 @@
 //! - [`DecisionRule::Confirm`] holds the first failing sample as a candidate and decides with the
 //!   next sample: if that one fits the old surface again, the candidate was a one-sample glitch
 //!   (a spurious return) and is dropped; if it fails too, the candidate is the feature (decided
-//!   one sample later) and the model restarts from the two new samples.
+//!   one sample later) and the model restarts from the two new samples. With a pitch, the old
+//!   surface's model is kept for a short while ([`TrackerConfig::return_window_s`]): a beam
+//!   that comes back across the edge before the new track is sure of its surface (a walking
+//!   hand's wobble, a turnaround) is the edge crossed back, and the old track goes on.
 //!
 //! Samples without a return are reported and never filled in; the surface hypothesis survives a
 //! gap of at most `max_gap_samples` (so that an edge hidden by a dropout is still found), and
