@@ -725,7 +725,7 @@ const WALKING_SEEN: f64 = 0.99;
 /// For a hand that may walk or stand: two moving-pivot models of one kind (pitch only, or pitch
 /// and acceleration), one for a still hand and one for the gait, and the probability that the hand walks (an interacting-models
 /// filter reduced to its decision: the walking model predicts unless the still one is clearly
-/// more probable ([`WALK_DECIDES`]), both are corrected, and
+/// more probable (`WALK_DECIDES`), both are corrected, and
 /// the probability is carried from one track to the next, as walking is).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct GaitBank {
