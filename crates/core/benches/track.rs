@@ -33,6 +33,7 @@ fn cfg(rule: DecisionRule) -> TrackerConfig {
         cusum: Cusum::DEFAULT,
         max_feature_range_m: f64::INFINITY,
         return_window_s: 0.0,
+        learn_lag: false,
     }
 }
 

@@ -1120,10 +1120,11 @@ impl HazardFinder {
             noise,
             pitch_sigma_rad: tuned::PITCH_SIGMA_RAD,
         })
-        // Surfaces, not edge cues: a beam back on the last surface starts a new one here
-        // (`vcane eval --suite hazards --split tune`: returns cost a point of first hazards
-        // right and 4 of quiet floors on the walking traces with pitch).
-        .with_return_window_s(0.0);
+        // Surfaces, not edge cues: a beam back on the last surface starts a new one here, and
+        // the pitch is the IMU's (`vcane eval --suite hazards --split tune`: returns cost a point
+        // of first hazards right and 4 of quiet floors on the walking traces with pitch, the
+        // learned lag 1-3 points of first hazards right standing and on the gait model).
+        .for_surfaces();
         HazardFinder { tracker, discoverer: Discoverer::new(cfg), last: None }
     }
 

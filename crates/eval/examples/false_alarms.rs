@@ -1,7 +1,7 @@
 //! Where a moving-pivot tracker's false features fall, on the tuning split only:
 //! `cargo run --release -p vcane-eval --example false_alarms` (`HAND=gait` for the parametric
 //! gait model instead of the real traces, `DET=pg` for pitch only, `MISSES=1` to list the missed
-//! hazards instead, `DUMP=1` with it for the samples around each). One line per false feature (trace, sensor, scene, seed, sample, whether it
+//! hazards instead, `DUMP=1` for the samples around each false feature or miss). One line per false feature (trace, sensor, scene, seed, sample, whether it
 //! came before the sweep's first true transition, the true range and incidence there, the
 //! feature), then the counts: how many came before the first transition (the first track of a
 //! sweep, which starts knowing nothing of the hand's vertical speed), how many beyond 2.5 m, and
@@ -49,6 +49,27 @@ fn main() {
             let s = &p.samples[i as usize];
             (s.true_range_m.unwrap_or(0.0), s.incidence_rad.unwrap_or(0.0).to_degrees())
         };
+        // The samples around `center`, with what the tracker did (`DUMP=1`).
+        let dump = |center: u64| {
+            if std::env::var("DUMP").is_err() {
+                return;
+            }
+            let lo = center.saturating_sub(8) as usize;
+            let hi = (center as usize + 6).min(samples.len());
+            for (i, (s, st)) in p.samples.iter().zip(&steps).enumerate().take(hi).skip(lo) {
+                println!(
+                    "   {i:>4} seg {:?} pitch {:7.2} true {:?} meas {:?} pred {:?} nis {:?} {:?}{}",
+                    s.segment,
+                    s.true_pitch_rad.to_degrees(),
+                    s.true_range_m.map(|r| (r * 1000.0).round() / 1000.0),
+                    s.measured.range_m.map(|r| (r * 1000.0).round() / 1000.0),
+                    st.predicted_m.map(|r| (r * 1000.0).round() / 1000.0),
+                    st.nis.map(|n| (n * 10.0).round() / 10.0),
+                    st.status,
+                    st.feature.map_or(String::new(), |f| format!(" FEATURE at {} {:?}", f.index, f.kind)),
+                );
+            }
+        };
         if misses {
             for h in sc.hazards.iter().filter(|h| !h.found) {
                 let next =
@@ -63,24 +84,7 @@ fn main() {
                     h.class,
                     next.map(|f| (f.decided_index as i64 - h.index as i64, f.kind)),
                 );
-                if std::env::var("DUMP").is_ok() {
-                    let lo = h.index.saturating_sub(8) as usize;
-                    let hi = (h.index as usize + 6).min(samples.len());
-                    for (i, (s, st)) in p.samples.iter().zip(&steps).enumerate().take(hi).skip(lo) {
-                        println!(
-                            "   {i:>4} seg {:?} pitch {:7.2} true {:?} meas {:?} pred {:?} nis {:?} {:?}{}",
-                            s.segment,
-                            s.true_pitch_rad.to_degrees(),
-                            s.true_range_m.map(|r| (r * 1000.0).round() / 1000.0),
-                            s.measured.range_m.map(|r| (r * 1000.0).round() / 1000.0),
-                            st.predicted_m.map(|r| (r * 1000.0).round() / 1000.0),
-                            st.nis.map(|n| (n * 10.0).round() / 10.0),
-                            st.status,
-                            st.feature
-                                .map_or(String::new(), |f| format!(" FEATURE at {} {:?}", f.index, f.kind)),
-                        );
-                    }
-                }
+                dump(h.index);
             }
             continue;
         }
@@ -104,6 +108,7 @@ fn main() {
                 f.range_before_m,
                 f.range_after_m,
             );
+            dump(d);
         }
     }
     if !misses {

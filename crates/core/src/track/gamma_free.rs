@@ -111,7 +111,7 @@ impl PlaneModel for GammaFree {
         let q = self.step_noise * (self.x[2] - self.x[1]);
         pp[(2, 2)] += q * q;
         self.prior = Some((xp, pp));
-        Some(Prediction { range_m: xp[2] - self.offset_forward_m, variance_m2: pp[(2, 2)] })
+        Some(Prediction { range_m: xp[2] - self.offset_forward_m, variance_m2: pp[(2, 2)], slope_m_rad: 0.0 })
     }
 
     fn correct(&mut self, z_m: f64, r_m2: f64) -> f64 {

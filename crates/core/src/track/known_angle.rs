@@ -134,7 +134,7 @@ impl PlaneModel for KnownAngle {
         let var = (grad.transpose() * self.p * grad)[0]
             + dtheta * dtheta * self.pitch_sigma_rad * self.pitch_sigma_rad;
         self.pending = Some(Pending { theta, sin_cos, grad, h });
-        Some(Prediction { range_m: h, variance_m2: var })
+        Some(Prediction { range_m: h, variance_m2: var, slope_m_rad: dtheta })
     }
 
     fn correct(&mut self, z_m: f64, r_m2: f64) -> f64 {

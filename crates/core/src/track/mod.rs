@@ -22,6 +22,7 @@
 
 mod gamma_free;
 mod known_angle;
+pub mod lag;
 pub mod moving;
 mod noise;
 mod range_only;
@@ -43,6 +44,9 @@ pub struct Prediction {
     pub range_m: f64,
     /// Variance of the prediction (without observation noise), square metres.
     pub variance_m2: f64,
+    /// How the predicted range changes with the pitch, metres per radian (0 for a model that
+    /// does not take the pitch).
+    pub slope_m_rad: f64,
 }
 
 /// A model of the range profile of one planar patch (the filter of a [`Tracker`]).
@@ -68,6 +72,11 @@ pub trait PlaneModel {
     /// that follow the hand's motion between tracks (its speed must be integrated through every
     /// sample, not only those on a surface).
     fn idle(&mut self, _t_s: f64, _accel_m_s2: Option<[f64; 2]>) {}
+    /// Whether this sample's innovation may teach the pitch's lag ([`lag`]): not while a gait
+    /// moves the pivot in step with the pitch's wobble.
+    fn teaches_lag(&self) -> bool {
+        true
+    }
 }
 
 /// Any model, chosen at run time.
@@ -124,6 +133,9 @@ impl PlaneModel for AnyModel {
     }
     fn idle(&mut self, t_s: f64, accel_m_s2: Option<[f64; 2]>) {
         dispatch!(self, m => m.idle(t_s, accel_m_s2))
+    }
+    fn teaches_lag(&self) -> bool {
+        dispatch!(self, m => m.teaches_lag())
     }
 }
 
@@ -251,6 +263,9 @@ pub struct TrackerConfig {
     /// back on the old surface (a wobble or a turnaround across the edge), a feature of the
     /// opposite kind, and the old track goes on. 0 disables it.
     pub return_window_s: f64,
+    /// Whether to learn the pitch's lag behind the range and advance the pitch by it
+    /// ([`lag`]).
+    pub learn_lag: bool,
 }
 
 /// How far back across the edge the beam must be to be back on the old surface, radians (a
@@ -374,6 +389,7 @@ pub struct Tracker<M: PlaneModel> {
     up: Side,
     down: Side,
     previous: Option<Previous<M>>,
+    lag: lag::LagEstimate,
 }
 
 impl<M: PlaneModel + Clone> Tracker<M> {
@@ -394,14 +410,23 @@ impl<M: PlaneModel + Clone> Tracker<M> {
             up: Side::default(),
             down: Side::default(),
             previous: None,
+            lag: lag::LagEstimate::default(),
         }
     }
 
-    /// The same tracker with another [`TrackerConfig::return_window_s`] (0 disables returns).
-    pub fn with_return_window_s(mut self, window_s: f64) -> Self {
-        self.cfg.return_window_s = window_s;
+    /// The same tracker for segmenting surfaces rather than cueing edges: no returns to the old
+    /// surface ([`TrackerConfig::return_window_s`]) and no learned lag
+    /// ([`TrackerConfig::learn_lag`]).
+    pub fn for_surfaces(mut self) -> Self {
+        self.cfg.return_window_s = 0.0;
+        self.cfg.learn_lag = false;
         self.previous = None;
         self
+    }
+
+    /// The pitch's lag behind the range learned so far, seconds ([`TrackerConfig::learn_lag`]).
+    pub fn lag_s(&self) -> f64 {
+        self.lag.lag_s
     }
 
     /// The settings.
@@ -422,6 +447,7 @@ impl<M: PlaneModel + Clone> Tracker<M> {
         self.down = Side::default();
         self.pending = None;
         self.previous = None;
+        self.lag.new_track();
         for c in samples {
             self.feed(c);
         }
@@ -526,6 +552,8 @@ impl<M: PlaneModel + Clone> Tracker<M> {
 
     /// Process one sample (samples must come in time order).
     pub fn push(&mut self, s: &RangeSample) -> Step {
+        let (rate, pitch_rad) = self.lag.advance(s.t_s, s.pitch_rad);
+        let s = &RangeSample { pitch_rad: if self.cfg.learn_lag { pitch_rad } else { s.pitch_rad }, ..*s };
         let index = self.next_index;
         self.next_index += 1;
         let mut step = Step {
@@ -615,6 +643,9 @@ impl<M: PlaneModel + Clone> Tracker<M> {
         let pass = nis <= if self.pending.is_some() { self.confirm_gate } else { self.gate };
         match (self.cfg.rule, self.pending.take()) {
             (_, None) if pass => {
+                if let (true, Some(rate), true) = (self.cfg.learn_lag, rate, self.model.teaches_lag()) {
+                    self.lag.learn(s.t_s, nu, s2, pred.slope_m_rad, rate);
+                }
                 step.filtered_m = Some(self.model.correct(z, r));
                 step.status = Status::Tracking;
                 self.last_pos = Some(pos);

@@ -678,7 +678,7 @@ impl PlaneModel for MovingPivot {
         let var = (grad.transpose() * p * grad)[0]
             + dtheta * dtheta * self.cfg.pitch_sigma_rad * self.cfg.pitch_sigma_rad;
         self.pending = Some(Pending { x, p, grad, h, theta, var });
-        Some(Prediction { range_m: h, variance_m2: var })
+        Some(Prediction { range_m: h, variance_m2: var, slope_m_rad: dtheta })
     }
 
     fn correct(&mut self, z_m: f64, r_m2: f64) -> f64 {
@@ -871,6 +871,10 @@ impl PlaneModel for GaitBank {
         self.still.idle(t_s, accel_m_s2);
         self.walk.idle(t_s, accel_m_s2);
     }
+
+    fn teaches_lag(&self) -> bool {
+        !self.gait.walking() && self.p_walk < 0.5
+    }
 }
 
 #[cfg(test)]
@@ -986,6 +990,7 @@ mod tests {
                 cusum: Cusum::DEFAULT,
                 max_feature_range_m: f64::INFINITY,
                 return_window_s: 0.0,
+                learn_lag: false,
             },
         );
         // A 3 cm bob at 1.9 Hz, sampled at 100 Hz; the beam on a floor for 0.3 s, then above the

@@ -623,7 +623,7 @@ impl PlaneModel for RangeOnly {
         if self.speed_known && var > (LOST * m) * (LOST * m) {
             return None;
         }
-        Some(Prediction { range_m: m, variance_m2: var })
+        Some(Prediction { range_m: m, variance_m2: var, slope_m_rad: 0.0 })
     }
 
     fn correct(&mut self, z_m: f64, r_m2: f64) -> f64 {

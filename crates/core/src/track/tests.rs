@@ -13,6 +13,7 @@ fn cfg(rule: DecisionRule) -> TrackerConfig {
         cusum: Cusum::OFF,
         max_feature_range_m: f64::INFINITY,
         return_window_s: 0.0,
+        learn_lag: false,
     }
 }
 
@@ -188,4 +189,56 @@ fn a_beam_that_stays_beyond_the_edge_is_not_back() {
     let feats: Vec<Feature> = samples[..50].iter().filter_map(|s| t.push(s).feature).collect();
     assert_eq!(feats.len(), 1, "{feats:?}");
     assert_eq!(feats[0].index as usize, edge);
+}
+
+/// A floor 1 m below the pivot swept up and down at 0.5 Hz (+-15 deg about -40 deg), 100 Hz,
+/// the pitch read `lag_s` late.
+fn floor_swept_with_a_late_pitch(lag_s: f64, n: usize) -> Vec<RangeSample> {
+    let pitch = |t: f64| (-40.0 + 15.0 * libm::sin(core::f64::consts::TAU * 0.5 * t)).to_radians();
+    (0..n)
+        .map(|i| {
+            let t = i as f64 * 0.01;
+            let noise = 0.002 * (((i * 7919) % 101) as f64 / 50.0 - 1.0);
+            RangeSample::new(t, -1.0 / libm::sin(pitch(t)) + noise).with_pitch(pitch(t - lag_s))
+        })
+        .collect()
+}
+
+#[test]
+fn the_pitchs_lag_is_learned_from_the_floor_and_the_late_pitch_stops_looking_like_edges() {
+    let samples = floor_swept_with_a_late_pitch(0.008, 2000);
+    let run = |learn_lag: bool| {
+        let cfg = TrackerConfig { learn_lag, ..cfg(DecisionRule::Confirm) };
+        let mut t = Tracker::new(KnownAngle::new(0.0, 0.0, 0.0, 0.0), cfg);
+        let late = samples.iter().skip(1000).filter(|_| true);
+        let early: u32 = samples[..1000].iter().map(|s| t.push(s).feature.is_some() as u32).sum();
+        let after: u32 = late.map(|s| t.push(s).feature.is_some() as u32).sum();
+        (t.lag_s(), early, after)
+    };
+    let (lag, _, after) = run(true);
+    assert!((lag - 0.008).abs() < 0.0015, "learned {lag} s");
+    let (none, _, after_without) = run(false);
+    assert_eq!(none, 0.0);
+    assert!(after_without > 0, "an 8 ms late pitch on a bare floor gives features");
+    assert_eq!(after, 0, "with the lag learned, the floor is quiet");
+}
+
+#[test]
+fn the_predictions_slope_is_the_ranges_change_with_the_pitch() {
+    let (samples, _) = floor_then_wall(20);
+    let mut m = KnownAngle::new(0.0, 0.0, 0.0, 0.0);
+    for s in &samples[..6] {
+        if m.ready() {
+            m.predict(s.pitch_rad).unwrap();
+            m.correct(s.range_m.unwrap(), 1e-6);
+        } else {
+            m.init(s.pitch_rad, s.range_m.unwrap(), 1e-6);
+        }
+    }
+    let th = samples[6].pitch_rad.unwrap();
+    let e = 1e-6;
+    let p = m.predict(Some(th)).unwrap();
+    let q = m.predict(Some(th + e)).unwrap();
+    let numeric = (q.range_m - p.range_m) / e;
+    assert!((p.slope_m_rad - numeric).abs() < 1e-3 * numeric.abs(), "{} against {numeric}", p.slope_m_rad);
 }

@@ -239,6 +239,7 @@ pub fn tracker(s: &Settings) -> Tracker<AnyModel> {
                 f64::INFINITY
             },
             return_window_s: RETURN_WINDOW_S,
+            learn_lag: true,
         },
     )
 }
