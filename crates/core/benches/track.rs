@@ -32,8 +32,10 @@ fn cfg(rule: DecisionRule) -> TrackerConfig {
         max_gap_samples: 2,
         cusum: Cusum::DEFAULT,
         max_feature_range_m: f64::INFINITY,
-        return_window_s: 0.0,
-        learn_lag: false,
+        // As a device runs them: returns to the old surface and the learned lag (both act only
+        // on pitched samples).
+        return_window_s: tuned::RETURN_WINDOW_S,
+        learn_lag: true,
     }
 }
 
