@@ -1,11 +1,11 @@
 //! Where a moving-pivot tracker's false features fall, on the tuning split only:
 //! `cargo run --release -p vcane-eval --example false_alarms` (`HAND=gait` for the parametric
 //! gait model instead of the real traces, `DET=pg` for pitch only, `MISSES=1` to list the missed
-//! hazards instead, `DUMP=1` for the samples around each false feature or miss). One line per false feature (trace, sensor, scene, seed, sample, whether it
-//! came before the sweep's first true transition, the true range and incidence there, the
-//! feature), then the counts: how many came before the first transition (the first track of a
-//! sweep, which starts knowing nothing of the hand's vertical speed), how many beyond 2.5 m, and
-//! how many the CUSUM decided (the normalised innovation inside the gate).
+//! hazards instead, `DUMP=1` for the samples around each false feature or miss). One line per
+//! false feature (trace, sensor, scene, seed, sample, whether it came before the sweep's first
+//! true transition, the true range and incidence there, the feature), then the counts: how many
+//! came before the first transition (on the floor the sweep starts on), how many beyond 2.5 m,
+//! and how many the CUSUM decided (the normalised innovation inside the gate).
 
 use vcane_core::track::{DecisionRule, tuned};
 use vcane_eval::detectors::NOMINAL_OFFSET_M;

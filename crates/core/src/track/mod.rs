@@ -270,8 +270,7 @@ pub struct TrackerConfig {
 
 /// How far back across the edge the beam must be to be back on the old surface, radians (a
 /// standing hand's tremor dithers the beam across an edge by a few tenths of a degree).
-const RETURN_MARGIN_RAD: f64 = RETURN_MARGIN_TUNE_DEG * (core::f64::consts::PI / 180.0);
-const RETURN_MARGIN_TUNE_DEG: f64 = 1.5;
+const RETURN_MARGIN_RAD: f64 = 1.5 * (core::f64::consts::PI / 180.0);
 
 /// The old surface's track after a feature (see [`TrackerConfig::return_window_s`]).
 #[derive(Clone, Copy, Debug)]
@@ -521,6 +520,19 @@ impl<M: PlaneModel + Clone> Tracker<M> {
         self.reportable(this).then_some(f)
     }
 
+    /// The step of a sample that is the beam back on the old surface ([`Tracker::take_return`]).
+    fn returned(
+        &mut self,
+        mut step: Step,
+        this: &mut Candidate,
+        old: Option<(Prediction, f64)>,
+        new_pred_m: Option<f64>,
+    ) -> Step {
+        step.feature = self.take_return(this, old, new_pred_m);
+        step.status = if step.feature.is_some() { Status::Decided } else { Status::Tracking };
+        step
+    }
+
     /// The old surface's track follows a sample that was not a return to it.
     fn previous_coasts(&mut self) {
         if let Some(prev) = &mut self.previous {
@@ -552,8 +564,12 @@ impl<M: PlaneModel + Clone> Tracker<M> {
 
     /// Process one sample (samples must come in time order).
     pub fn push(&mut self, s: &RangeSample) -> Step {
-        let (rate, pitch_rad) = self.lag.advance(s.t_s, s.pitch_rad);
-        let s = &RangeSample { pitch_rad: if self.cfg.learn_lag { pitch_rad } else { s.pitch_rad }, ..*s };
+        let (rate, s) = if self.cfg.learn_lag {
+            let (rate, pitch_rad) = self.lag.advance(s.t_s, s.pitch_rad);
+            (rate, &RangeSample { pitch_rad, ..*s })
+        } else {
+            (None, s)
+        };
         let index = self.next_index;
         self.next_index += 1;
         let mut step = Step {
@@ -571,7 +587,6 @@ impl<M: PlaneModel + Clone> Tracker<M> {
                 self.gap += 1;
                 if self.gap > self.cfg.max_gap_samples {
                     self.restart([]);
-                    self.previous = None;
                 }
                 if let Some(prev) = &mut self.previous {
                     prev.model.at_sample(index, s.t_s, s.accel_m_s2);
@@ -605,9 +620,7 @@ impl<M: PlaneModel + Clone> Tracker<M> {
         let old = self.previous_fit(&this, s);
         if !self.model.ready() {
             if self.is_return(old, None) {
-                step.feature = self.take_return(&mut this, old, None);
-                step.status = if step.feature.is_some() { Status::Decided } else { Status::Tracking };
-                return step;
+                return self.returned(step, &mut this, old, None);
             }
             self.previous_coasts();
             self.pending = None;
@@ -618,9 +631,7 @@ impl<M: PlaneModel + Clone> Tracker<M> {
         self.model.at_sample(index, s.t_s, s.accel_m_s2);
         let Some(pred) = self.model.predict(s.pitch_rad) else {
             if self.is_return(old, None) {
-                step.feature = self.take_return(&mut this, old, None);
-                step.status = if step.feature.is_some() { Status::Decided } else { Status::Tracking };
-                return step;
+                return self.returned(step, &mut this, old, None);
             }
             // The model cannot predict here (the beam leaves the plane): start again.
             self.restart([this]);
@@ -633,9 +644,7 @@ impl<M: PlaneModel + Clone> Tracker<M> {
         step.predicted_m = Some(pred.range_m);
         step.nis = Some(nis);
         if self.is_return(old, Some(nis)) {
-            step.feature = self.take_return(&mut this, old, Some(pred.range_m));
-            step.status = if step.feature.is_some() { Status::Decided } else { Status::Tracking };
-            return step;
+            return self.returned(step, &mut this, old, Some(pred.range_m));
         }
         self.previous_coasts();
         this.predicted_m = pred.range_m;
@@ -643,7 +652,7 @@ impl<M: PlaneModel + Clone> Tracker<M> {
         let pass = nis <= if self.pending.is_some() { self.confirm_gate } else { self.gate };
         match (self.cfg.rule, self.pending.take()) {
             (_, None) if pass => {
-                if let (true, Some(rate), true) = (self.cfg.learn_lag, rate, self.model.teaches_lag()) {
+                if let (Some(rate), true) = (rate, self.model.teaches_lag()) {
                     self.lag.learn(s.t_s, nu, s2, pred.slope_m_rad, rate);
                 }
                 step.filtered_m = Some(self.model.correct(z, r));

@@ -207,17 +207,16 @@ fn floor_swept_with_a_late_pitch(lag_s: f64, n: usize) -> Vec<RangeSample> {
 #[test]
 fn the_pitchs_lag_is_learned_from_the_floor_and_the_late_pitch_stops_looking_like_edges() {
     let samples = floor_swept_with_a_late_pitch(0.008, 2000);
+    // Features in the second half, after the first has taught the lag.
     let run = |learn_lag: bool| {
         let cfg = TrackerConfig { learn_lag, ..cfg(DecisionRule::Confirm) };
         let mut t = Tracker::new(KnownAngle::new(0.0, 0.0, 0.0, 0.0), cfg);
-        let late = samples.iter().skip(1000).filter(|_| true);
-        let early: u32 = samples[..1000].iter().map(|s| t.push(s).feature.is_some() as u32).sum();
-        let after: u32 = late.map(|s| t.push(s).feature.is_some() as u32).sum();
-        (t.lag_s(), early, after)
+        let features: Vec<bool> = samples.iter().map(|s| t.push(s).feature.is_some()).collect();
+        (t.lag_s(), features[1000..].iter().filter(|&&f| f).count())
     };
-    let (lag, _, after) = run(true);
+    let (lag, after) = run(true);
     assert!((lag - 0.008).abs() < 0.0015, "learned {lag} s");
-    let (none, _, after_without) = run(false);
+    let (none, after_without) = run(false);
     assert_eq!(none, 0.0);
     assert!(after_without > 0, "an 8 ms late pitch on a bare floor gives features");
     assert_eq!(after, 0, "with the lag learned, the floor is quiet");

@@ -96,8 +96,7 @@ pub const CONFIRM_GATE: f64 = 0.999;
 
 /// How long the old surface's track is kept after a feature, seconds (a walking hand's wobble
 /// and a turnaround carry the beam back across an edge within a few frames).
-pub const RETURN_WINDOW_S: f64 = RETURN_WINDOW_TUNE;
-const RETURN_WINDOW_TUNE: f64 = 0.3;
+pub const RETURN_WINDOW_S: f64 = 0.3;
 
 /// Farthest edge the range-only model reports, metres: the design's Dmax (beyond it one pixel
 /// spans more than 10 cm, and a floor seen that far is at a grazing angle).
