@@ -423,9 +423,10 @@ impl<M: PlaneModel + Clone> Tracker<M> {
         self
     }
 
-    /// The pitch's lag behind the range learned so far, seconds ([`TrackerConfig::learn_lag`]).
+    /// The pitch's lag behind the range the pitch is advanced by, seconds: learned so far, or
+    /// 0 without [`TrackerConfig::learn_lag`].
     pub fn lag_s(&self) -> f64 {
-        self.lag.lag_s
+        if self.cfg.learn_lag { self.lag.lag_s } else { 0.0 }
     }
 
     /// The settings.
@@ -639,7 +640,8 @@ impl<M: PlaneModel + Clone> Tracker<M> {
             return step;
         };
         let nu = z - pred.range_m;
-        let s2 = pred.variance_m2 + r;
+        let r_lag = r + rate.map_or(0.0, |rate| self.lag.variance_m2(pred.slope_m_rad, rate));
+        let s2 = pred.variance_m2 + r_lag;
         let nis = nu * nu / s2;
         step.predicted_m = Some(pred.range_m);
         step.nis = Some(nis);
@@ -652,10 +654,11 @@ impl<M: PlaneModel + Clone> Tracker<M> {
         let pass = nis <= if self.pending.is_some() { self.confirm_gate } else { self.gate };
         match (self.cfg.rule, self.pending.take()) {
             (_, None) if pass => {
-                if let (Some(rate), true) = (rate, self.model.teaches_lag()) {
-                    self.lag.learn(s.t_s, nu, s2, pred.slope_m_rad, rate);
+                if let Some(rate) = rate {
+                    let teach = self.model.teaches_lag().then_some((nu, pred.variance_m2 + r, pred.slope_m_rad));
+                    self.lag.accept(s.t_s, rate, teach);
                 }
-                step.filtered_m = Some(self.model.correct(z, r));
+                step.filtered_m = Some(self.model.correct(z, r_lag));
                 step.status = Status::Tracking;
                 self.last_pos = Some(pos);
                 self.history.push(this);
