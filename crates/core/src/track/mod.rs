@@ -655,7 +655,8 @@ impl<M: PlaneModel + Clone> Tracker<M> {
         match (self.cfg.rule, self.pending.take()) {
             (_, None) if pass => {
                 if let Some(rate) = rate {
-                    let teach = self.model.teaches_lag().then_some((nu, pred.variance_m2 + r, pred.slope_m_rad));
+                    let teach =
+                        self.model.teaches_lag().then_some((nu, pred.variance_m2 + r, pred.slope_m_rad));
                     self.lag.accept(s.t_s, rate, teach);
                 }
                 step.filtered_m = Some(self.model.correct(z, r_lag));

@@ -37,28 +37,62 @@ use nalgebra::{Matrix2, SMatrix, SVector, Vector2, Vector3};
 
 use super::{PlaneModel, Prediction};
 
+/// The model's arithmetic: single precision, which a Cortex-M4F's FPU does in hardware (its
+/// double precision is a software routine per operation, eight times the model's cost). Times
+/// stay `f64` (a session's clock would lose its milliseconds in `f32` after a few hours), and so
+/// does the line fit that starts a track (sums of squared times). Every build runs the same
+/// single-precision operations, so the firmware's results are the host's.
+type R = f32;
+use core::f32::consts as fc;
+
+/// The functions of [`R`].
+mod fm {
+    use super::R;
+    pub fn sincos(x: R) -> (R, R) {
+        libm::sincosf(x)
+    }
+    pub fn exp(x: R) -> R {
+        libm::expf(x)
+    }
+    pub fn sqrt(x: R) -> R {
+        libm::sqrtf(x)
+    }
+    pub fn fabs(x: R) -> R {
+        libm::fabsf(x)
+    }
+    pub fn atan(x: R) -> R {
+        libm::atanf(x)
+    }
+    pub fn cos(x: R) -> R {
+        libm::cosf(x)
+    }
+    pub fn sin(x: R) -> R {
+        libm::sinf(x)
+    }
+}
+
 /// The state `[rho, psi, omega, alpha, tremor, tremor rate]`.
-type Vs = SVector<f64, 6>;
+type Vs = SVector<R, 6>;
 /// Its covariance.
-type Ms = SMatrix<f64, 6, 6>;
+type Ms = SMatrix<R, 6, 6>;
 
 /// Centre of the physiological tremor band, hertz (8-12 Hz).
-const TREMOR_HZ: f64 = 10.0;
+const TREMOR_HZ: R = 10.0;
 /// Damping ratio of the tremor resonator: a band of about `2 * 0.1 * 10 = 2` Hz around the
 /// centre, so a tremor at 8 or 12 Hz is followed as a slowly drifting phase (measured on `vcane
 /// eval`: 0.2 loses 8 points of recall at 100 Hz, 0.07 gains 2 for a quarter more false
 /// alarms).
-const TREMOR_DAMPING: f64 = 0.1;
+const TREMOR_DAMPING: R = 0.1;
 
 /// The tremor as a resonator driven by white noise, with a stationary RMS angle `sigma_rad`:
 /// the transition over `dt_s` and its process noise (exact for the stationary process:
 /// `Q = P - F P F^T`, `P = diag(sigma^2, (2 pi f sigma)^2)`).
-fn tremor_step(dt_s: f64, sigma_rad: f64) -> (Matrix2<f64>, Matrix2<f64>) {
-    let w0 = 2.0 * core::f64::consts::PI * TREMOR_HZ;
+fn tremor_step(dt_s: R, sigma_rad: R) -> (Matrix2<R>, Matrix2<R>) {
+    let w0 = 2.0 * fc::PI * TREMOR_HZ;
     let a = TREMOR_DAMPING * w0;
-    let wd = w0 * libm::sqrt(1.0 - TREMOR_DAMPING * TREMOR_DAMPING);
-    let e = libm::exp(-a * dt_s);
-    let (sn, cs) = libm::sincos(wd * dt_s);
+    let wd = w0 * fm::sqrt(1.0 - TREMOR_DAMPING * TREMOR_DAMPING);
+    let e = fm::exp(-a * dt_s);
+    let (sn, cs) = fm::sincos(wd * dt_s);
     let f = Matrix2::new(e * (cs + a / wd * sn), e * sn / wd, -e * w0 * w0 / wd * sn, e * (cs - a / wd * sn));
     let p = tremor_stationary(sigma_rad);
     let q = p - f * p * f.transpose();
@@ -66,21 +100,19 @@ fn tremor_step(dt_s: f64, sigma_rad: f64) -> (Matrix2<f64>, Matrix2<f64>) {
 }
 
 /// The tremor's stationary covariance.
-fn tremor_stationary(sigma_rad: f64) -> Matrix2<f64> {
-    let w0 = 2.0 * core::f64::consts::PI * TREMOR_HZ;
+fn tremor_stationary(sigma_rad: R) -> Matrix2<R> {
+    let w0 = 2.0 * fc::PI * TREMOR_HZ;
     Matrix2::new(sigma_rad * sigma_rad, 0.0, 0.0, (w0 * sigma_rad) * (w0 * sigma_rad))
 }
 
 /// The transition over one step, `I` but for `[1,2] = dt`, `[1,3] = dt^2/2`, `[2,3] = dt` and
-/// the tremor's 2x2 block `[4..6, 4..6]`, with products that skip its structural zeros: on a
-/// Cortex-M4F, where every `f64` operation is a software routine, the dense 6x6 products were
-/// most of the model's cost, and on a PC the sparse ones are faster too. Every build runs the
-/// same products, so the firmware's results are the host's.
+/// the tremor's 2x2 block `[4..6, 4..6]`, with products that skip its structural zeros (the
+/// dense 6x6 products were most of the model's cost, on a Cortex-M4F and on a PC).
 #[derive(Clone, Copy, Debug)]
 struct Transition {
-    dt: f64,
-    half_dt2: f64,
-    ft: Matrix2<f64>,
+    dt: R,
+    half_dt2: R,
+    ft: Matrix2<R>,
 }
 
 impl Transition {
@@ -137,13 +169,13 @@ impl Transition {
 /// ([`RangeOnly::observe`]): the tremor adds to the angle, so its slope is the angle's.
 #[derive(Clone, Copy, Debug, PartialEq)]
 struct Grad {
-    inv_cos: f64,
-    slope: f64,
+    inv_cos: R,
+    slope: R,
 }
 
 impl Grad {
     /// `g . v`.
-    fn dot(&self, v: &Vs) -> f64 {
+    fn dot(&self, v: &Vs) -> R {
         self.inv_cos * v[0] + self.slope * (v[1] + v[4])
     }
 
@@ -169,25 +201,25 @@ impl Columns {
 pub const BANK: usize = 7;
 
 /// Relative uncertainty of the speed below which a track teaches the long-run speed.
-const SPEED_PINNED: f64 = 0.1;
+const SPEED_PINNED: R = 0.1;
 /// Time constant of the long-run speed, seconds (a weight of 0.05 a sample at 15 Hz).
-const SPEED_TAU_S: f64 = 1.3;
+const SPEED_TAU_S: R = 1.3;
 /// Relative uncertainty of the long-run speed when a track starts from it (the hand's speed
 /// varies by about 20 % within a sweep).
-const SPEED_SPREAD: f64 = 0.25;
+const SPEED_SPREAD: R = 0.25;
 
 /// Spread of the prediction, relative to range, beyond which the track is lost (measured on
 /// `vcane eval`: 5 % restarts too often, 13 % keeps lost tracks).
-const LOST: f64 = 0.08;
+const LOST: R = 0.08;
 
 /// Share of the bank's weight given to the hypotheses that the new surface is parallel or
 /// perpendicular to the last one, when the hand's angle is known.
-const MANHATTAN_SHARE: f64 = 0.7;
+const MANHATTAN_SHARE: R = 0.7;
 /// Time over which the last track's angle is carried to a new one, seconds (6 samples at 15 Hz).
-const HAND_MEMORY_S: f64 = 0.4;
+const HAND_MEMORY_S: R = 0.4;
 
 /// Time over which the last track's tremor is carried to a new one, seconds.
-const TREMOR_MEMORY_S: f64 = 1.0;
+const TREMOR_MEMORY_S: R = 1.0;
 
 /// The hand at the last tracked sample (from the bank's leading hypothesis), carried into the
 /// next track: the beam's angle to the surface's normal, the speed, and the tremor (angle and
@@ -195,36 +227,36 @@ const TREMOR_MEMORY_S: f64 = 1.0;
 #[derive(Clone, Copy, Debug, PartialEq)]
 struct HandAngle {
     t_s: f64,
-    psi: f64,
-    psi_var: f64,
-    omega: f64,
-    tremor_x: Vector2<f64>,
-    tremor_p: Matrix2<f64>,
+    psi: R,
+    psi_var: R,
+    omega: R,
+    tremor_x: Vector2<R>,
+    tremor_p: Matrix2<R>,
 }
 
 /// Angle over which a hand slows into a turnaround, radians (the scale of
 /// [`RangeOnly::turn_jerk`]).
-const TURN_RAD: f64 = 0.26;
+const TURN_RAD: R = 0.26;
 
 /// How well the readings that start a track must fix `tan(psi)` (one sigma) before it starts,
 /// unless INIT_MAX_S has passed.
-const INIT_TAN: f64 = 0.5;
+const INIT_TAN: R = 0.5;
 /// Longest time a track waits for its first readings to fix the angle, seconds.
-const INIT_MAX_S: f64 = 0.15;
+const INIT_MAX_S: R = 0.15;
 
 /// Nearest plane a hypothesis may put to the pivot, metres: nothing the cane sees passes
 /// within a forearm of the wrist.
-const RHO_MIN_M: f64 = 0.25;
+const RHO_MIN_M: R = 0.25;
 
 /// Weight below which a hypothesis is dropped.
-const PRUNE: f64 = 1e-6;
+const PRUNE: R = 1e-6;
 
 /// One hypothesis of the bank.
 #[derive(Clone, Copy, Debug, PartialEq)]
 struct Hyp {
     x: Vs,
     p: Ms,
-    w: f64,
+    w: R,
     prior: Option<Prior>,
 }
 
@@ -234,8 +266,8 @@ struct Prior {
     x: Vs,
     p: Ms,
     grad: Grad,
-    h: f64,
-    s: f64,
+    h: R,
+    s: R,
 }
 
 const DEAD: Hyp = Hyp {
@@ -255,10 +287,10 @@ pub struct RangeOnly {
     fit: InitFit,
     ready: bool,
     /// Angular speed of the current track, radians per second, and its variance.
-    omega: f64,
-    omega_var: f64,
+    omega: R,
+    omega_var: R,
     /// The hand's long-run angular speed, radians per second, learned from tracks that fix it.
-    speed: f64,
+    speed: R,
     speed_known: bool,
     /// Time of the sample being processed, of the bank's state, and the typical sample period
     /// (for a repeated timestamp), seconds.
@@ -268,13 +300,13 @@ pub struct RangeOnly {
     /// The hand at the last sample tracked.
     hand: Option<HandAngle>,
     /// Sensor ahead of the pivot along the beam, metres.
-    pub offset_forward_m: f64,
+    offset_forward_m: R,
     /// RMS angle of the hand's 8-12 Hz tremor, radians.
-    pub tremor_rad: f64,
+    tremor_rad: R,
     /// Relative change of the angular speed over one second, as a random walk (speed variation).
-    pub rate_noise: f64,
+    rate_noise: R,
     /// How freely the hand's angular acceleration changes (see [`RangeOnly::new`]).
-    pub turn_jerk: f64,
+    turn_jerk: R,
 }
 
 /// Readings that start a track: a least-squares line of range against time (fixed size).
@@ -335,10 +367,10 @@ impl InitFit {
 
 /// `[rho, psi, step]` for the second of two pivot-frame ranges one angular step `omega` apart:
 /// `D2 / D1 = cos(psi - omega) / cos(psi) = cos(omega) + tan(psi) sin(omega)`.
-fn solve2(d1: f64, d2: f64, omega: f64) -> Option<Vector3<f64>> {
+fn solve2(d1: R, d2: R, omega: R) -> Option<Vector3<R>> {
     let w = omega.abs().max(1e-5);
-    let psi = libm::atan((d2 / d1 - libm::cos(w)) / libm::sin(w));
-    let rho = d2 * libm::cos(psi);
+    let psi = fm::atan((d2 / d1 - fm::cos(w)) / fm::sin(w));
+    let rho = d2 * fm::cos(psi);
     (rho > 0.0 && rho.is_finite()).then_some(Vector3::new(rho, psi, w))
 }
 
@@ -359,6 +391,9 @@ impl RangeOnly {
         omega0_rad_s: f64,
         turn_jerk: f64,
     ) -> Self {
+        let (offset_forward_m, tremor_rad, rate_noise, turn_jerk) =
+            (offset_forward_m as R, tremor_rad as R, rate_noise as R, turn_jerk as R);
+        let omega0_rad_s = omega0_rad_s as R;
         RangeOnly {
             bank: [DEAD; BANK],
             fit: InitFit::EMPTY,
@@ -380,25 +415,25 @@ impl RangeOnly {
 
     /// The angular speed of the current track: estimate and variance, radians per second.
     pub fn speed_estimate(&self) -> (f64, f64) {
-        (self.omega, self.omega_var)
+        (f64::from(self.omega), f64::from(self.omega_var))
     }
 
     /// The hand's long-run angular speed, radians per second, once a track has fixed it.
     pub fn long_run_speed(&self) -> Option<f64> {
-        self.speed_known.then_some(self.speed)
+        self.speed_known.then_some(f64::from(self.speed))
     }
 
     /// Time from `from_s` to the sample being processed, seconds: a repeated (or backwards)
     /// timestamp counts as one typical period.
-    fn elapsed(&self, from_s: f64) -> f64 {
+    fn elapsed(&self, from_s: f64) -> R {
         let dt = self.now_s - from_s;
-        if dt > 0.0 { dt } else { self.period_s.max(1e-6) }
+        (if dt > 0.0 { dt } else { self.period_s.max(1e-6) }) as R
     }
 
     /// Predicted range and its gradient for a state.
-    fn observe(&self, x: &Vs) -> Option<(f64, Grad)> {
+    fn observe(&self, x: &Vs) -> Option<(R, Grad)> {
         let (rho, psi) = (x[0], x[1] + x[4]);
-        let (s, c) = libm::sincos(psi);
+        let (s, c) = fm::sincos(psi);
         if c < 0.03 || !(rho >= RHO_MIN_M) {
             // Grazing, or a plane through the hand. At a slow pivot the speed and the angle of
             // a surface seen near grazing trade against each other (the curvature is about
@@ -414,15 +449,15 @@ impl RangeOnly {
     }
 
     /// The hand's speed the jerk noise is relative to, radians per second.
-    fn speed_scale(&self) -> f64 {
-        if self.speed_known { self.speed } else { libm::fabs(self.omega) }
+    fn speed_scale(&self) -> R {
+        if self.speed_known { self.speed } else { fm::fabs(self.omega) }
     }
 
     /// The hand's tremor now: carried from the last track, or the stationary prior.
-    fn tremor_now(&self) -> (Vector2<f64>, Matrix2<f64>) {
+    fn tremor_now(&self) -> (Vector2<R>, Matrix2<R>) {
         match self.hand {
-            Some(h) if self.now_s - h.t_s < TREMOR_MEMORY_S => {
-                let (f, q) = tremor_step((self.now_s - h.t_s).max(0.0), self.tremor_rad);
+            Some(h) if ((self.now_s - h.t_s) as R) < TREMOR_MEMORY_S => {
+                let (f, q) = tremor_step(((self.now_s - h.t_s) as R).max(0.0), self.tremor_rad);
                 (f * h.tremor_x, f * h.tremor_p * f.transpose() + q)
             }
             _ => (Vector2::zeros(), tremor_stationary(self.tremor_rad)),
@@ -435,15 +470,15 @@ impl RangeOnly {
     #[allow(clippy::too_many_arguments)]
     fn start(
         &self,
-        d2: f64,
-        r_m2: f64,
-        psi: f64,
-        var_psi: f64,
-        omega: f64,
-        tremor: (Vector2<f64>, Matrix2<f64>),
-        w: f64,
+        d2: R,
+        r_m2: R,
+        psi: R,
+        var_psi: R,
+        omega: R,
+        tremor: (Vector2<R>, Matrix2<R>),
+        w: R,
     ) -> Hyp {
-        let (sp, cp) = libm::sincos(psi);
+        let (sp, cp) = fm::sincos(psi);
         let (tx, tp) = tremor;
         // From (d2, psi, omega, alpha, tremor, tremor rate): rho = d2 cos(psi), and the
         // hand's own angle is the beam's without the tremor.
@@ -485,17 +520,18 @@ impl PlaneModel for RangeOnly {
         if self.fit.n == 0 {
             self.fit.t0_s = self.now_s;
         }
-        self.fit.add(self.now_s - self.fit.t0_s, z_m + self.offset_forward_m, r_m2);
+        self.fit.add(self.now_s - self.fit.t0_s, z_m + f64::from(self.offset_forward_m), r_m2);
         let Some(line) = self.fit.line() else { return };
+        let span = line.t_n as R;
+        let (d1, d2, r1, r_m2, var_slope) =
+            (line.d_0 as R, line.d_n as R, line.var_0 as R, line.var_n as R, line.var_slope as R);
         // Two readings a few milliseconds apart (a fast sensor, a slow hand) say nothing of the
         // surface's angle: collect readings until the fitted slope pins `tan(psi)` to about
         // INIT_TAN, or for at most INIT_MAX_S.
-        let span = line.t_n;
-        let d_omega = line.d_n * libm::fabs(self.omega).max(1e-6);
-        if line.var_slope > (INIT_TAN * d_omega) * (INIT_TAN * d_omega) && span < INIT_MAX_S {
+        let d_omega = d2 * fm::fabs(self.omega).max(1e-6);
+        if var_slope > (INIT_TAN * d_omega) * (INIT_TAN * d_omega) && span < INIT_MAX_S {
             return;
         }
-        let (d1, d2, r1, r_m2) = (line.d_0, line.d_n, line.var_0, line.var_n);
         let dt = span.max(1e-6);
         let step = self.omega * dt;
         let Some(x0) = solve2(d1, d2, step) else {
@@ -504,16 +540,16 @@ impl PlaneModel for RangeOnly {
         };
         self.state_s = self.now_s;
         // How well the fitted slope fixes psi (numerical Jacobian), plus tremor.
-        let sb = libm::sqrt(line.var_slope) * dt;
-        let sw = libm::sqrt(self.omega_var) * dt;
+        let sb = fm::sqrt(var_slope) * dt;
+        let sw = fm::sqrt(self.omega_var) * dt;
         let mut var_psi = 2.0 * self.tremor_rad * self.tremor_rad;
         for (a, b, w) in [(d1, d2 + sb, step), (d1, d2, step + sw)] {
             if let Some(xk) = solve2(a, b, w) {
                 var_psi += (xk[1] - x0[1]) * (xk[1] - x0[1]);
             }
         }
-        let sd = libm::sqrt(var_psi).min(1.2);
-        let limit = 80f64.to_radians();
+        let sd = fm::sqrt(var_psi).min(1.2);
+        let limit = (80.0 as R).to_radians();
         let tremor = self.tremor_now();
         // Built surroundings are mostly horizontal and vertical: with the hand's angle carried
         // from the last track, the new surface is likely parallel or perpendicular to the old
@@ -521,18 +557,18 @@ impl PlaneModel for RangeOnly {
         let mut n_m = 0;
         let mut m_share = 0.0;
         if let Some(h) = self.hand {
-            let since = self.now_s - h.t_s;
-            if self.speed_known && libm::fabs(since) <= HAND_MEMORY_S {
+            let since = (self.now_s - h.t_s) as R;
+            if self.speed_known && fm::fabs(since) <= HAND_MEMORY_S {
                 let psi_a = h.psi + since * h.omega + tremor.0[0];
                 let var =
                     h.psi_var + since * since * self.omega_var + 2.0 * self.tremor_rad * self.tremor_rad;
-                for delta in [0.0, core::f64::consts::FRAC_PI_2, -core::f64::consts::FRAC_PI_2] {
+                for delta in [0.0, fc::FRAC_PI_2, -fc::FRAC_PI_2] {
                     let psi = psi_a + delta;
-                    if libm::fabs(psi) >= limit {
+                    if fm::fabs(psi) >= limit {
                         continue;
                     }
                     // How well the first reading agrees.
-                    let pred1 = |d2: f64, psi: f64, w: f64| d2 * libm::cos(psi) / libm::cos(psi - w);
+                    let pred1 = |d2: R, psi: R, w: R| d2 * fm::cos(psi) / fm::cos(psi - w);
                     let w = h.omega * dt;
                     let p1 = pred1(d2, psi, w);
                     let e = 1e-6;
@@ -541,7 +577,7 @@ impl PlaneModel for RangeOnly {
                     let dw = (pred1(d2, psi, w + e) - p1) / e;
                     let s = r1 + dd2 * dd2 * r_m2 + dpsi * dpsi * var + dw * dw * self.omega_var * dt * dt;
                     let nu = d1 - p1;
-                    let lik = libm::exp(-0.5 * nu * nu / s);
+                    let lik = fm::exp(-0.5 * nu * nu / s);
                     self.bank[n_m] = self.start(d2, r_m2, psi, var, h.omega, tremor, lik);
                     n_m += 1;
                 }
@@ -556,9 +592,9 @@ impl PlaneModel for RangeOnly {
         let n_g = BANK - n_m;
         let mut g_total = 0.0;
         for k in 0..n_g {
-            let off = (k as f64 - (n_g as f64 - 1.0) / 2.0) * spacing;
+            let off = (k as R - (n_g as R - 1.0) / 2.0) * spacing;
             let psi = (x0[1] + off).clamp(-limit, limit);
-            let w = libm::exp(-0.5 * (off / sd) * (off / sd));
+            let w = fm::exp(-0.5 * (off / sd) * (off / sd));
             g_total += w;
             self.bank[n_m + k] = self.start(d2, r_m2, psi, spacing * spacing, x0[2] / dt, tremor, w);
         }
@@ -566,9 +602,9 @@ impl PlaneModel for RangeOnly {
             h.w *= (1.0 - m_share) / g_total;
         }
         for h in &mut self.bank[..n_m] {
-            h.w *= m_share / n_m as f64;
+            h.w *= m_share / n_m as R;
         }
-        let total: f64 = self.bank.iter().map(|h| h.w).sum();
+        let total: R = self.bank.iter().map(|h| h.w).sum();
         for h in &mut self.bank {
             h.w /= total;
         }
@@ -585,7 +621,7 @@ impl PlaneModel for RangeOnly {
         // `w / T^1.5` (per square-root second) reaches within about `T`.
         let w = self.speed_scale();
         let u = w / TURN_RAD;
-        let jerk = self.turn_jerk * w * u * libm::sqrt(u);
+        let jerk = self.turn_jerk * w * u * fm::sqrt(u);
         let jerk2 = jerk * jerk * dt;
         let (mut mean, mut second, mut wsum) = (0.0, 0.0, 0.0);
         for k in 0..BANK {
@@ -623,14 +659,15 @@ impl PlaneModel for RangeOnly {
         if self.speed_known && var > (LOST * m) * (LOST * m) {
             return None;
         }
-        Some(Prediction { range_m: m, variance_m2: var, slope_m_rad: 0.0 })
+        Some(Prediction { range_m: f64::from(m), variance_m2: f64::from(var), slope_m_rad: 0.0 })
     }
 
-    fn correct(&mut self, z_m: f64, r_m2: f64) -> f64 {
+    fn correct(&mut self, z_in: f64, r_m2: f64) -> f64 {
+        let (z_m, r_m2) = (z_in as R, r_m2 as R);
         // Likelihood of the reading under each hypothesis as `exp(expo) / sqrt(var)`, scaled by
         // the largest exponent: a reading far from every one of them (yet inside the mixture's
         // gate) must not underflow every weight to zero.
-        let mut expo = [f64::NEG_INFINITY; BANK];
+        let mut expo = [R::NEG_INFINITY; BANK];
         let mut var = [1.0; BANK];
         let mut filtered = [z_m; BANK];
         for k in 0..BANK {
@@ -646,7 +683,7 @@ impl PlaneModel for RangeOnly {
                 ph = g.times(&cols);
                 denom = g.dot(&ph) + r_m2;
                 let next = xp + ph * ((z_m - hx - g.dot(&(xp - x))) / denom);
-                let step = libm::fabs(next[1] - x[1]) + libm::fabs(next[0] - x[0]) / next[0];
+                let step = fm::fabs(next[1] - x[1]) + fm::fabs(next[0] - x[0]) / next[0];
                 match self.observe(&next) {
                     Some((h2, g2)) => {
                         x = next;
@@ -655,7 +692,7 @@ impl PlaneModel for RangeOnly {
                     }
                     None => break,
                 }
-                if step < 1e-9 {
+                if step < 1e-6 {
                     break; // converged: another pass would not move the state
                 }
             }
@@ -672,20 +709,17 @@ impl PlaneModel for RangeOnly {
                 }
             }
         }
-        let best = expo.iter().fold(f64::NEG_INFINITY, |a, &b| a.max(b));
+        let best = expo.iter().fold(R::NEG_INFINITY, |a, &b| a.max(b));
         let mut total = 0.0;
         for k in 0..BANK {
             let hyp = &mut self.bank[k];
-            hyp.w = if expo[k].is_finite() {
-                hyp.w * libm::exp(expo[k] - best) / libm::sqrt(var[k])
-            } else {
-                0.0
-            };
+            hyp.w =
+                if expo[k].is_finite() { hyp.w * fm::exp(expo[k] - best) / fm::sqrt(var[k]) } else { 0.0 };
             total += hyp.w;
         }
         if !(total > 0.0) {
             // No hypothesis was predicting (or the reading was not finite).
-            return z_m;
+            return z_in;
         }
         let (mut est, mut omega, mut omega_var) = (0.0, 0.0, 0.0);
         for (hyp, h) in self.bank.iter_mut().zip(filtered) {
@@ -719,7 +753,7 @@ impl PlaneModel for RangeOnly {
             self.speed = if self.speed_known { self.speed + gain * (omega - self.speed) } else { omega };
             self.speed_known = true;
         }
-        est
+        f64::from(est)
     }
 
     fn at_sample(&mut self, _index: u64, t_s: f64, _accel_m_s2: Option<[f64; 2]>) {
@@ -762,11 +796,12 @@ mod tests {
             seed ^= seed >> 7;
             seed ^= seed << 17;
             let u = (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5;
-            u * libm::exp(10.0 * u)
+            (u * libm::exp(10.0 * u)) as R
         };
-        let close = |a: &[f64], b: &[f64]| {
-            let scale = b.iter().fold(1e-300f64, |m, v| m.max(v.abs()));
-            a.iter().zip(b).all(|(x, y)| (x - y).abs() <= 1e-12 * scale)
+        // Single precision: rounding of a few operations on terms up to the largest.
+        let close = |a: &[R], b: &[R]| {
+            let scale = b.iter().fold(1e-30 as R, |m, v| m.max(v.abs()));
+            a.iter().zip(b).all(|(x, y)| (x - y).abs() <= 1e-5 * scale)
         };
         for round in 0..10_000 {
             let ft = Matrix2::from_fn(|_, _| value());
@@ -789,17 +824,17 @@ mod tests {
             assert!(close(g.times(&Columns::of(&p)).as_slice(), (p * gd).as_slice()), "round {round}");
             assert!(
                 close(&[g.dot(&x)], &[gd.dot(&x)])
-                    || (g.dot(&x) - gd.dot(&x)).abs() < 1e-12 * x.amax() * gd.amax()
+                    || (g.dot(&x) - gd.dot(&x)).abs() < 1e-5 * x.amax() * gd.amax()
             );
         }
     }
 
     #[test]
     fn two_ranges_and_the_step_give_the_plane() {
-        let (rho, psi0, w) = (1.0f64, 0.9f64, 0.02f64);
+        let (rho, psi0, w): (R, R, R) = (1.0, 0.9, 0.02);
         let x = solve2(rho / psi0.cos(), rho / (psi0 + w).cos(), w).unwrap();
-        assert!((x[0] - rho).abs() < 1e-9, "{x:?}");
-        assert!((x[1] - (psi0 + w)).abs() < 1e-9);
+        assert!((x[0] - rho).abs() < 1e-4, "{x:?}");
+        assert!((x[1] - (psi0 + w)).abs() < 1e-4);
     }
 
     /// A steady pivot over a plane, with and without a wrong first guess of the step and with
@@ -879,7 +914,7 @@ mod tests {
         // Before any track has taught the hand's speed, a wide first track must be allowed to
         // learn it...
         let p = start(false).expect("an untaught bank predicts");
-        assert!(p.variance_m2.sqrt() > LOST * p.range_m, "{p:?}");
+        assert!(p.variance_m2.sqrt() > f64::from(LOST) * p.range_m, "{p:?}");
         // ...afterwards a bank that wide has lost the surface and says so.
         assert_eq!(start(true), None);
     }
@@ -938,12 +973,12 @@ mod tests {
 
     #[test]
     fn the_tremor_resonator_is_stationary_and_correlated_only_at_fast_rates() {
-        let sigma = 0.3f64.to_radians();
+        let sigma: R = (0.3 as R).to_radians();
         let p = tremor_stationary(sigma);
         for dt in [0.01, 1.0 / 30.0, 1.0 / 15.0] {
             let (f, q) = tremor_step(dt, sigma);
             let back = f * p * f.transpose() + q;
-            assert!((back - p).norm() < 1e-12 * p.norm(), "{dt}");
+            assert!((back - p).norm() < 1e-5 * p.norm(), "{dt}");
             assert!(q[(0, 0)] >= 0.0 && q.determinant() >= -1e-30, "{dt}: {q}");
         }
         // 10 ms apart, a 10 Hz tremor is still much the same angle; 67 ms apart it is not.
