@@ -185,6 +185,8 @@ pub fn run(a: EvalArgs) -> Result<()> {
     md += &vcane_eval::report::standard(&results, &names);
     md += "\n### By hazard class\n\n";
     md += &vcane_eval::report::by_class(&results, &names);
+    md += "\n### By the edge's range (the nearer side)\n\n";
+    md += &vcane_eval::report::by_range(&results, &names);
     println!("{md}");
     let mut summary = Vec::new();
     for d in &names {

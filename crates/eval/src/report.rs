@@ -7,10 +7,11 @@ use crate::suite::{RunResult, Summary, summarise};
 
 fn row(label: &str, s: &Summary) -> String {
     format!(
-        "| {label} | {} | {} | {:.1}% | {:.3} | {:.3} | {:.3} | {} | {} | {:.0}% |\n",
+        "| {label} | {} | {} | {:.1}% | {:.1}% | {:.3} | {:.3} | {:.3} | {} | {} | {:.0}% |\n",
         s.runs,
         s.hazards,
         100.0 * s.recall,
+        100.0 * s.recall_near,
         s.false_alarms_per_sweep,
         s.duplicates_per_sweep,
         s.neutral_per_sweep,
@@ -20,7 +21,7 @@ fn row(label: &str, s: &Summary) -> String {
     )
 }
 
-const HEADER: &str = "| group | sweeps | hazards | recall | false/sweep | duplicates/sweep | neutral/sweep | median delay, jumps (samples) | median delay, creases (ms) | kind right |\n|---|---|---|---|---|---|---|---|---|---|\n";
+const HEADER: &str = "| group | sweeps | hazards | recall | recall < 3.5 m | false/sweep | duplicates/sweep | neutral/sweep | median delay, jumps (samples) | median delay, creases (ms) | kind right |\n|---|---|---|---|---|---|---|---|---|---|---|\n";
 
 /// A Markdown table grouped by `key`, which gives a sort key and the row's label.
 pub fn table_by<K: Ord>(results: &[RunResult], key: impl Fn(&RunResult) -> (K, String)) -> String {
@@ -123,6 +124,40 @@ pub fn by_class(results: &[RunResult], detector_order: &[&str]) -> String {
             "| {d} | {k} | {n} | {:.1}% | {:.0}% |",
             100.0 * f as f64 / n.max(1) as f64,
             100.0 * ok as f64 / f.max(1) as f64
+        );
+    }
+    out
+}
+
+/// The bins of [`by_range`], metres: up to the design's far limit of 3 m (beyond it one pixel
+/// of the camera spans more than 10 cm), and beyond.
+const RANGE_BINS_M: [(f64, &str); 4] =
+    [(1.5, "< 1.5 m"), (2.5, "1.5-2.5 m"), (3.5, "2.5-3.5 m"), (f64::INFINITY, ">= 3.5 m")];
+
+/// Recall for each detector and hand by the true range to the edge (the nearer side).
+pub fn by_range(results: &[RunResult], detector_order: &[&str]) -> String {
+    let pos = |d: &str| detector_order.iter().position(|x| *x == d).unwrap_or(usize::MAX);
+    let mut groups: BTreeMap<(usize, String, crate::suite::HandClass, usize), (usize, usize)> =
+        BTreeMap::new();
+    for r in results {
+        for h in &r.score.hazards {
+            let bin = h
+                .range_m
+                .map_or(RANGE_BINS_M.len(), |d| RANGE_BINS_M.iter().position(|b| d < b.0).unwrap_or(3));
+            let e = groups.entry((pos(r.detector), r.detector.to_string(), r.run.hand, bin)).or_default();
+            e.0 += 1;
+            e.1 += h.found as usize;
+        }
+    }
+    let mut out =
+        String::from("| detector | hand | edge range | hazards | recall |\n|---|---|---|---|---|\n");
+    for ((_, d, hand, bin), (n, f)) in groups {
+        let label = RANGE_BINS_M.get(bin).map_or("unknown", |b| b.1);
+        let _ = writeln!(
+            out,
+            "| {d} | {} | {label} | {n} | {:.1}% |",
+            hand.name(),
+            100.0 * f as f64 / n.max(1) as f64
         );
     }
     out

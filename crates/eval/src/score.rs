@@ -78,6 +78,8 @@ pub struct HazardResult {
     pub delay_samples: Option<i64>,
     /// Whether the matching feature's kind agrees with the class.
     pub kind_correct: Option<bool>,
+    /// True range to the group's first transition (the nearer side), metres, when known.
+    pub range_m: Option<f64>,
 }
 
 /// The score of one run.
@@ -108,7 +110,7 @@ pub fn score(truth: &[Transition], features: &[Feature], rate_hz: f64, samples: 
     let w = Windows::at(rate_hz);
     let end = samples as u64;
     // Group hazards.
-    let mut groups: Vec<(Class, Vec<Window>)> = Vec::new();
+    let mut groups: Vec<(Class, Vec<Window>, Option<f64>)> = Vec::new();
     let mut last_idx: Option<u64> = None;
     for t in truth.iter().filter(|t| t.hazard) {
         let Some(class) = Class::of(t.kind) else { continue };
@@ -126,7 +128,13 @@ pub fn score(truth: &[Transition], features: &[Feature], rate_hz: f64, samples: 
                 }
                 g.1.push(win);
             }
-            _ => groups.push((class, vec![win])),
+            _ => {
+                let range_m = match (t.range_before_m, t.range_after_m) {
+                    (Some(a), Some(b)) => Some(a.min(b)),
+                    (a, b) => a.or(b),
+                };
+                groups.push((class, vec![win], range_m))
+            }
         }
         last_idx = Some(idx);
     }
@@ -151,7 +159,7 @@ pub fn score(truth: &[Transition], features: &[Feature], rate_hz: f64, samples: 
         // Among the groups whose window holds the decision, prefer one not matched yet, and
         // among those the latest transition at or before the decision.
         let mut hit: Option<(usize, Class, u64)> = None;
-        for (gi, (class, wins)) in groups.iter().enumerate() {
+        for (gi, (class, wins, _)) in groups.iter().enumerate() {
             for x in wins.iter().filter(|x| x.lo <= d && d <= x.hi) {
                 let better = match hit {
                     None => true,
@@ -192,12 +200,13 @@ pub fn score(truth: &[Transition], features: &[Feature], rate_hz: f64, samples: 
     out.hazards = groups
         .iter()
         .zip(&matched)
-        .map(|((class, wins), m)| HazardResult {
+        .map(|((class, wins, range_m), m)| HazardResult {
             index: wins[0].at,
             class: *class,
             found: m.is_some(),
             delay_samples: m.map(|x| x.0),
             kind_correct: m.map(|x| x.1),
+            range_m: *range_m,
         })
         .collect();
     out

@@ -539,6 +539,8 @@ pub struct Summary {
     pub found: usize,
     /// found / hazards.
     pub recall: f64,
+    /// The same for the edges nearer than [`NEAR_EDGE_M`] (the nearer side's true range).
+    pub recall_near: f64,
     /// False alarms.
     pub false_alarms: u32,
     /// False alarms per sweep.
@@ -565,9 +567,14 @@ pub fn median(v: &mut [f64]) -> Option<f64> {
     Some(if n % 2 == 1 { v[n / 2] } else { 0.5 * (v[n / 2 - 1] + v[n / 2]) })
 }
 
+/// The far end of the ranging's working range, metres (the camera's figure-3 range, 0.5-3.5
+/// m): [`Summary::recall_near`] counts the edges nearer than this.
+pub const NEAR_EDGE_M: f64 = 3.5;
+
 /// Summarise results (all of them: filter first).
 pub fn summarise<'a>(results: impl IntoIterator<Item = &'a RunResult>) -> Summary {
     let mut s = Summary::default();
+    let (mut near, mut near_found) = (0usize, 0usize);
     let (mut dj, mut dc) = (Vec::new(), Vec::new());
     let mut kind_ok = 0;
     for r in results {
@@ -577,6 +584,9 @@ pub fn summarise<'a>(results: impl IntoIterator<Item = &'a RunResult>) -> Summar
         s.neutral_per_sweep += r.score.neutral as f64;
         for h in &r.score.hazards {
             s.hazards += 1;
+            let is_near = h.range_m.is_some_and(|d| d < NEAR_EDGE_M);
+            near += is_near as usize;
+            near_found += (is_near && h.found) as usize;
             if h.found {
                 s.found += 1;
                 if h.kind_correct == Some(true) {
@@ -592,6 +602,7 @@ pub fn summarise<'a>(results: impl IntoIterator<Item = &'a RunResult>) -> Summar
         }
     }
     s.recall = if s.hazards > 0 { s.found as f64 / s.hazards as f64 } else { 1.0 };
+    s.recall_near = if near > 0 { near_found as f64 / near as f64 } else { 1.0 };
     let per = |v: f64| if s.runs > 0 { v / s.runs as f64 } else { 0.0 };
     s.false_alarms_per_sweep = per(s.false_alarms as f64);
     s.duplicates_per_sweep = per(s.duplicates_per_sweep);

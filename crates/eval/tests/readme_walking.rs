@@ -1,8 +1,8 @@
 //! The README's walking figures are what the code measures: this test runs the same held-out
 //! evaluation as `vcane eval --seeds 2 --hands walk-trace,walk-gait` and checks every row of the
 //! README's table (between the `walking-figures` markers) within its stated tolerance (0.5
-//! points of recall, 0.02 false features per sweep; the run is seeded, so it matches exactly on
-//! any machine up to rounding).
+//! points of recall, of all edges and of the edges nearer than 3.5 m, 0.02 false features per
+//! sweep; the run is seeded, so it matches exactly on any machine up to rounding).
 
 use vcane_eval::detectors::standard_detectors;
 use vcane_eval::suite::{HandClass, SensorClass, Split, evaluate, suite, summarise, traces};
@@ -50,6 +50,12 @@ fn readme_walking_figures_match_the_held_out_evaluation() {
             (s.false_alarms_per_sweep - false_per_sweep).abs() <= 0.02,
             "{det} / {hand}: {:.3} false per sweep vs README {false_per_sweep}",
             s.false_alarms_per_sweep
+        );
+        let near: f64 = cells[6].trim_end_matches('%').trim().parse().unwrap();
+        assert!(
+            (100.0 * s.recall_near - near).abs() <= 0.5,
+            "{det} / {hand}: recall of the near edges {:.1} % vs README {near}",
+            100.0 * s.recall_near
         );
         checked += 1;
     }
