@@ -714,10 +714,17 @@ impl PlaneModel for MovingPivot {
 const STAY: f64 = 0.98;
 
 /// The walking model predicts unless the still one is at least this much more probable than
-/// it (`vcane eval --split tune`: the tighter still model, chosen at even odds, fires on every
-/// bob it has not yet been outvoted on; chosen at 0.8 it keeps 86 % recall on a still hand and
-/// adds little to a walker's false alarms).
-const WALK_DECIDES: f64 = 0.2;
+/// it, with pitch only (`vcane eval --split tune`: the tighter still model, chosen at even odds,
+/// fires on every bob it has not yet been outvoted on; chosen at 0.8 it keeps 86 % recall on a
+/// still hand and adds little to a walker's false alarms; at 0.35, 4 points more recall
+/// standing, 0.13 and 0.23 more false features a sweep on the walking traces and gait model).
+const WALK_DECIDES_GAIT: f64 = 0.2;
+
+/// The same with the accelerometer, whose still model a bob does not fool as easily
+/// (`vcane eval --split tune`: from 0.2, recall standing 91.5 to 93.4 %, in the paper's
+/// conditions 90.3 to 93.1 %, walking within 0.3 points and 0.01 false features a sweep; 0.5
+/// doubled the walking traces' false features).
+const WALK_DECIDES_ACCEL: f64 = 0.4;
 
 /// The probability that the hand walks, at least, once a gait shows in its motion.
 const WALKING_SEEN: f64 = 0.99;
@@ -725,7 +732,7 @@ const WALKING_SEEN: f64 = 0.99;
 /// For a hand that may walk or stand: two moving-pivot models of one kind (pitch only, or pitch
 /// and acceleration), one for a still hand and one for the gait, and the probability that the hand walks (an interacting-models
 /// filter reduced to its decision: the walking model predicts unless the still one is clearly
-/// more probable (`WALK_DECIDES`), both are corrected, and
+/// more probable (`WALK_DECIDES_GAIT`, `WALK_DECIDES_ACCEL`), both are corrected, and
 /// the probability is carried from one track to the next, as walking is).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct GaitBank {
@@ -738,12 +745,16 @@ pub struct GaitBank {
     /// The announced sample's time and acceleration, and the last time fed to `gait`.
     next: (f64, Option<[f64; 2]>),
     gait_t_s: Option<f64>,
+    /// The still model predicts when `p_walk` is at most this.
+    walk_decides: f64,
 }
 
 impl GaitBank {
     /// A bank of `still` and `walk` (models of the same [`Motion`] with different gait sizes).
     pub fn new(still: MovingConfig, walk: MovingConfig) -> Self {
+        let walk_decides = if walk.motion == Motion::Accel { WALK_DECIDES_ACCEL } else { WALK_DECIDES_GAIT };
         GaitBank {
+            walk_decides,
             still: MovingPivot::new(still),
             walk: MovingPivot::new(walk),
             p_walk: 0.5,
@@ -819,7 +830,7 @@ impl PlaneModel for GaitBank {
         let (a, b) = (self.still.predict(pitch_rad), self.walk.predict(pitch_rad));
         self.pending = Some((a, b));
         match (a, b) {
-            (Some(a), Some(b)) => Some(if self.prior() > WALK_DECIDES { b } else { a }),
+            (Some(a), Some(b)) => Some(if self.prior() > self.walk_decides { b } else { a }),
             (a, b) => a.or(b),
         }
     }
@@ -846,7 +857,7 @@ impl PlaneModel for GaitBank {
         let tw = if b.is_some() { self.walk.update(z_m, r_m2) } else { None };
         // Only the deciding model's filtered range is wanted.
         let filtered = match (ts, tw) {
-            (Some(_), Some(t)) if self.p_walk > WALK_DECIDES => self.walk.filtered(t),
+            (Some(_), Some(t)) if self.p_walk > self.walk_decides => self.walk.filtered(t),
             (Some(t), _) => self.still.filtered(t),
             (None, Some(t)) => self.walk.filtered(t),
             (None, None) => None,
