@@ -43,9 +43,13 @@ impl ModelKind {
 }
 
 /// Unmodelled acceleration of the optical centre when the accelerometer gives it, m^2/s^3: its
-/// noise and bias drift, and its misalignment in time against the range sensor (10 ms of a
-/// gait's 40 m/s^3 jerk).
-pub const WALK_ACCEL_DENSITY: f64 = 0.02;
+/// noise and bias drift, and its misalignment in time against the range sensor (a few ms of a
+/// gait's 40 m/s^3 jerk). Since the pitch's lag widens each prediction by its doubt
+/// ([`crate::track::lag`]) half of the 0.02 it was is enough (`vcane eval --split tune`: recall
+/// standing 93.4 to 94.5 %, in the paper's conditions 93.1 to 96.3 %, on the walking traces
+/// 91.5 to 92.0 % at 0.08 to 0.07 false features a sweep; 0.005 gains 0.1-0.3 points more for
+/// more false features walking).
+pub const WALK_ACCEL_DENSITY: f64 = 0.01;
 
 /// How much the walking model's unmodelled acceleration grows with the change of the
 /// acceleration between two samples (see [`MovingConfig::accel_change_gain`]).
