@@ -8,6 +8,11 @@
 //! (lag - estimate)` (`slope` the predicted range's change with the pitch; `rate` less the
 //! mean rate the track's plane was fitted at, whose error the plane absorbed), a scalar
 //! Kalman filter. A sample's pitch is then advanced by `rate * estimate` before the model sees it.
+//!
+//! Until it is learned (a walking hand never teaches it) the lag is taken from a prior, and what
+//! remains unknown of it widens each prediction by the same regressor
+//! ([`LagEstimate::variance_m2`]): a turnaround or a wobble's swing with a late pitch is not a
+//! new surface.
 
 /// The lag before it is learned, seconds: the reading paired with a range sample is the
 /// latest, so it is older than the sample, never newer, by up to an IMU's 10 ms between

@@ -38,7 +38,7 @@ use nalgebra::{Matrix2, SMatrix, SVector, Vector2, Vector3};
 use super::{PlaneModel, Prediction};
 
 /// The model's arithmetic: single precision, which a Cortex-M4F's FPU does in hardware (its
-/// double precision is a software routine per operation, eight times the model's cost). Times
+/// double precision is a software routine per operation: five and a half times the instructions). Times
 /// stay `f64` (a session's clock would lose its milliseconds in `f32` after a few hours), and so
 /// does the line fit that starts a track (sums of squared times). Every build runs the same
 /// single-precision operations, so the firmware's results are the host's.
