@@ -95,6 +95,8 @@ pub struct RunScore {
     pub neutral: u32,
     /// Extra features on an already matched hazard.
     pub duplicates: u32,
+    /// For each of them: the sample it was decided at and the hazard's first transition.
+    pub duplicate_indices: Vec<(u64, u64)>,
 }
 
 struct Window {
@@ -177,6 +179,7 @@ pub fn score(truth: &[Transition], features: &[Feature], rate_hz: f64, samples: 
             Some((gi, class, at)) => {
                 if matched[gi].is_some() {
                     out.duplicates += 1;
+                    out.duplicate_indices.push((d, groups[gi].1[0].at));
                 } else {
                     let ok = matches!(
                         (class, f.kind),
