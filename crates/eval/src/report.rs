@@ -3,7 +3,7 @@
 use std::collections::BTreeMap;
 use std::fmt::Write;
 
-use crate::suite::{RunResult, Summary, summarise};
+use crate::suite::{NEAR_EDGE_M, RunResult, Summary, summarise};
 
 fn row(label: &str, s: &Summary) -> String {
     format!(
@@ -129,10 +129,10 @@ pub fn by_class(results: &[RunResult], detector_order: &[&str]) -> String {
     out
 }
 
-/// The bins of [`by_range`], metres: up to the design's far limit of 3 m (beyond it one pixel
-/// of the camera spans more than 10 cm), and beyond.
+/// The bins of [`by_range`], metres: up to the ranging's far limit ([`NEAR_EDGE_M`], the
+/// camera's figure-3 range), and beyond.
 const RANGE_BINS_M: [(f64, &str); 4] =
-    [(1.5, "< 1.5 m"), (2.5, "1.5-2.5 m"), (3.5, "2.5-3.5 m"), (f64::INFINITY, ">= 3.5 m")];
+    [(1.5, "< 1.5 m"), (2.5, "1.5-2.5 m"), (NEAR_EDGE_M, "2.5-3.5 m"), (f64::INFINITY, ">= 3.5 m")];
 
 /// Recall for each detector and hand by the true range to the edge (the nearer side).
 pub fn by_range(results: &[RunResult], detector_order: &[&str]) -> String {
@@ -141,9 +141,9 @@ pub fn by_range(results: &[RunResult], detector_order: &[&str]) -> String {
         BTreeMap::new();
     for r in results {
         for h in &r.score.hazards {
-            let bin = h
-                .range_m
-                .map_or(RANGE_BINS_M.len(), |d| RANGE_BINS_M.iter().position(|b| d < b.0).unwrap_or(3));
+            let bin = h.range_m.map_or(RANGE_BINS_M.len(), |d| {
+                RANGE_BINS_M.iter().position(|b| d < b.0).unwrap_or(RANGE_BINS_M.len() - 1)
+            });
             let e = groups.entry((pos(r.detector), r.detector.to_string(), r.run.hand, bin)).or_default();
             e.0 += 1;
             e.1 += h.found as usize;

@@ -745,16 +745,12 @@ pub struct GaitBank {
     /// The announced sample's time and acceleration, and the last time fed to `gait`.
     next: (f64, Option<[f64; 2]>),
     gait_t_s: Option<f64>,
-    /// The still model predicts when `p_walk` is at most this.
-    walk_decides: f64,
 }
 
 impl GaitBank {
     /// A bank of `still` and `walk` (models of the same [`Motion`] with different gait sizes).
     pub fn new(still: MovingConfig, walk: MovingConfig) -> Self {
-        let walk_decides = if walk.motion == Motion::Accel { WALK_DECIDES_ACCEL } else { WALK_DECIDES_GAIT };
         GaitBank {
-            walk_decides,
             still: MovingPivot::new(still),
             walk: MovingPivot::new(walk),
             p_walk: 0.5,
@@ -763,6 +759,11 @@ impl GaitBank {
             next: (0.0, None),
             gait_t_s: None,
         }
+    }
+
+    /// The still model predicts when `p_walk` is at most this.
+    fn walk_decides(&self) -> f64 {
+        if self.walk.cfg.motion == Motion::Accel { WALK_DECIDES_ACCEL } else { WALK_DECIDES_GAIT }
     }
 
     /// Feed the gait detector the announced sample (once: samples fed again after a restart
@@ -830,7 +831,7 @@ impl PlaneModel for GaitBank {
         let (a, b) = (self.still.predict(pitch_rad), self.walk.predict(pitch_rad));
         self.pending = Some((a, b));
         match (a, b) {
-            (Some(a), Some(b)) => Some(if self.prior() > self.walk_decides { b } else { a }),
+            (Some(a), Some(b)) => Some(if self.prior() > self.walk_decides() { b } else { a }),
             (a, b) => a.or(b),
         }
     }
@@ -857,7 +858,7 @@ impl PlaneModel for GaitBank {
         let tw = if b.is_some() { self.walk.update(z_m, r_m2) } else { None };
         // Only the deciding model's filtered range is wanted.
         let filtered = match (ts, tw) {
-            (Some(_), Some(t)) if self.p_walk > self.walk_decides => self.walk.filtered(t),
+            (Some(_), Some(t)) if self.p_walk > self.walk_decides() => self.walk.filtered(t),
             (Some(t), _) => self.still.filtered(t),
             (None, Some(t)) => self.walk.filtered(t),
             (None, None) => None,

@@ -455,9 +455,10 @@ impl RangeOnly {
 
     /// The hand's tremor now: carried from the last track, or the stationary prior.
     fn tremor_now(&self) -> (Vector2<R>, Matrix2<R>) {
+        let since = |h: &HandAngle| (self.now_s - h.t_s) as R;
         match self.hand {
-            Some(h) if ((self.now_s - h.t_s) as R) < TREMOR_MEMORY_S => {
-                let (f, q) = tremor_step(((self.now_s - h.t_s) as R).max(0.0), self.tremor_rad);
+            Some(h) if since(&h) < TREMOR_MEMORY_S => {
+                let (f, q) = tremor_step(since(&h).max(0.0), self.tremor_rad);
                 (f * h.tremor_x, f * h.tremor_p * f.transpose() + q)
             }
             _ => (Vector2::zeros(), tremor_stationary(self.tremor_rad)),
