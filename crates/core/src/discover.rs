@@ -243,28 +243,48 @@ impl Default for DiscoverConfig {
     }
 }
 
-/// The device's vertical displacement from its world-frame vertical acceleration: a leaky
-/// double integrator (a second-order high-pass at `1 / (2 pi tau)`), so that a walking hand's
-/// bob (1.6-2.2 Hz) passes almost unchanged and the accelerometer's bias gives only a constant
-/// offset, which cancels in every height difference.
+/// The wrist's vertical displacement from the optical centre's world-frame vertical
+/// acceleration: a leaky double integrator (a second-order high-pass at `1 / (2 pi tau)`), so
+/// that a walking hand's bob (1.6-2.2 Hz) passes almost unchanged and the accelerometer's bias
+/// gives only a constant offset, which cancels in every height difference.
+///
+/// Two things matter at a camera's 15 Hz (`cargo run --release -p vcane-eval --example
+/// posediag`, the tuning split's walking traces: a height difference over 0.3 s is 1.5 cm rms
+/// off, 3.8 cm without the accelerometer, 4.7 cm with the rectangle rule and the lever counted
+/// twice):
+/// - the acceleration is taken as linear between readings and integrated exactly (the
+///   rectangle rule lags the bob by about a fifth of a cycle at 15 Hz);
+/// - the optical centre also rises and falls as the device pitches about the wrist
+///   (`a sin(theta)`, about 8 cm over a sweep), which the point's `(r + a) sin(theta)` already
+///   counts: the same high-pass of that lever's height is taken off.
 #[derive(Clone, Copy, Debug, PartialEq, Default)]
 pub struct Bob {
     v_m_s: f64,
     z_m: f64,
-    last_t_s: Option<f64>,
+    /// The lever's height, high-passed once and twice.
+    lever_hp_m: [f64; 2],
+    /// The last reading: time, acceleration, lever height.
+    last: Option<(f64, f64, f64)>,
 }
 
 impl Bob {
-    /// Integrate one reading; returns the displacement, metres (up positive).
-    pub fn update(&mut self, t_s: f64, accel_up_m_s2: f64, tau_s: f64) -> f64 {
-        if let Some(last) = self.last_t_s {
-            let dt = (t_s - last).clamp(0.0, 0.2);
+    /// Integrate one reading: the optical centre's vertical acceleration and its height above
+    /// the wrist from the pitch (`a sin(theta)`). Returns the wrist's displacement, metres (up
+    /// positive).
+    pub fn update(&mut self, t_s: f64, accel_up_m_s2: f64, lever_up_m: f64, tau_s: f64) -> f64 {
+        if let Some((t0, a0, l0)) = self.last {
+            let dt = (t_s - t0).clamp(0.0, 0.2);
             let k = libm::exp(-dt / tau_s);
-            self.v_m_s = self.v_m_s * k + accel_up_m_s2 * dt;
-            self.z_m = self.z_m * k + self.v_m_s * dt;
+            let z = self.z_m + self.v_m_s * dt + (2.0 * a0 + accel_up_m_s2) * dt * dt / 6.0;
+            self.v_m_s = (self.v_m_s + 0.5 * (a0 + accel_up_m_s2) * dt) * k;
+            self.z_m = z * k;
+            // The same high-pass, as two first-order ones: s^2 / (s + 1/tau)^2.
+            let [h1, h2] = self.lever_hp_m;
+            let h1_new = k * (h1 + lever_up_m - l0);
+            self.lever_hp_m = [h1_new, k * (h2 + h1_new - h1)];
         }
-        self.last_t_s = Some(t_s);
-        self.z_m
+        self.last = Some((t_s, accel_up_m_s2, lever_up_m));
+        self.z_m - self.lever_hp_m[1]
     }
 }
 
@@ -275,6 +295,17 @@ struct Point {
     t_s: f64,
     x_m: f64,
     z_m: f64,
+    /// The beam's pitch, radians.
+    pitch_rad: f64,
+}
+
+impl Point {
+    /// Where the beam that met this point crossed the height `z_m` (an edge it passed over),
+    /// or `None` when it did not come down through that height.
+    fn crossing_x_m(&self, z_m: f64) -> Option<f64> {
+        let t = libm::tan(self.pitch_rad);
+        (t < -1e-3 && self.z_m < z_m).then(|| self.x_m - (self.z_m - z_m) / t)
+    }
 }
 
 /// One surface: the points of one tracked segment (fixed-size moments of a line fit).
@@ -508,6 +539,8 @@ impl Announcements {
 pub struct Discoverer {
     cfg: DiscoverConfig,
     bob: Bob,
+    /// The optical centre's height above the wrist at the last pitch, metres.
+    lever_up_m: f64,
     gait: GaitDetector,
     /// Distance walked since the start as assumed (see [`GaitDetector`]), metres; points are
     /// placed in this walk's frame, distances are told from the wrist.
@@ -539,6 +572,7 @@ impl Discoverer {
         Discoverer {
             cfg,
             bob: Bob::default(),
+            lever_up_m: 0.0,
             gait: GaitDetector::default(),
             walked_m: 0.0,
             last_t_s: None,
@@ -569,8 +603,13 @@ impl Discoverer {
     /// Feed one sample and the tracker's step for it; returns the hazards announced here.
     pub fn push(&mut self, s: &RangeSample, step: &Step) -> Announcements {
         let mut out = Announcements::default();
+        if let Some(p) = s.pitch_rad.filter(|p| p.is_finite()) {
+            self.lever_up_m = self.cfg.offset_forward_m * libm::sin(p);
+        }
         let dz = match (self.cfg.use_accel, s.accel_m_s2) {
-            (true, Some([_, up])) => self.bob.update(s.t_s, up, self.cfg.bob_time_constant_s),
+            (true, Some([_, up])) => {
+                self.bob.update(s.t_s, up, self.lever_up_m, self.cfg.bob_time_constant_s)
+            }
             _ => 0.0,
         };
         let (Some(pitch), Some(range)) = (s.pitch_rad, s.range_m) else {
@@ -592,6 +631,7 @@ impl Discoverer {
             t_s: s.t_s,
             x_m: r * libm::cos(pitch) + self.walked_m,
             z_m: r * libm::sin(pitch) + dz,
+            pitch_rad: pitch,
         };
         match step.status {
             Status::NoReturn => {}
@@ -897,7 +937,16 @@ impl Discoverer {
         }
         // The user's view: the height of the far side over the near one.
         let height = if outward { dz } else { -dz };
-        let edge = if outward { base.x_max } else { s.x_max };
+        let edge = if !outward {
+            s.x_max
+        } else if height < 0.0 {
+            // Looking over a step down, the edge is hidden: it lies between the reference's last
+            // point and where the first beam beyond it crossed the reference's height.
+            let cross = s.first.crossing_x_m(base.mean_z_m()).filter(|&c| c > base.x_max);
+            cross.map_or(base.x_max, |c| 0.5 * (base.x_max + c))
+        } else {
+            base.x_max
+        };
         if face_rise.is_some_and(|r| r > self.cfg.max_step_m) || height > self.cfg.max_step_m {
             let rise = face_rise.unwrap_or(height).max(height);
             if outward {
@@ -1106,14 +1155,20 @@ pub struct HazardFinder {
 impl HazardFinder {
     /// A finder for a sensor with this noise, `cfg.offset_forward_m` ahead of the wrist.
     pub fn new(cfg: DiscoverConfig, noise: crate::track::ObservationNoise) -> Self {
+        Self::with_model(cfg, noise, crate::track::tuned::ModelKind::KnownAngle)
+    }
+
+    /// A finder whose segmentation runs this model.
+    pub fn with_model(
+        cfg: DiscoverConfig,
+        noise: crate::track::ObservationNoise,
+        model: crate::track::tuned::ModelKind,
+    ) -> Self {
         use crate::track::tuned;
         let tracker = tuned::tracker(&tuned::Settings {
-            model: tuned::ModelKind::KnownAngle,
+            model,
             rule: crate::track::DecisionRule::Confirm,
-            gate_probability: tuned::default_gate(
-                tuned::ModelKind::KnownAngle,
-                crate::track::DecisionRule::Confirm,
-            ),
+            gate_probability: tuned::default_gate(model, crate::track::DecisionRule::Confirm),
             process_noise: tuned::PLANE_NOISE,
             turn_jerk: tuned::RANGE_ONLY_TURN_JERK,
             offset_forward_m: cfg.offset_forward_m,
@@ -1136,6 +1191,11 @@ impl HazardFinder {
         let step = self.tracker.push(s);
         self.last = Some((step, s.t_s));
         self.discoverer.push(s, &step)
+    }
+
+    /// The segmentation's step for the last sample pushed (diagnostics).
+    pub fn last_step(&self) -> Option<&Step> {
+        self.last.as_ref().map(|(s, _)| s)
     }
 
     /// The stream ended (see [`Discoverer::finish`]).
@@ -1260,17 +1320,62 @@ mod tests {
         assert!((told[0].distance_m - 1.6).abs() < 0.1, "{:?}", told[0]);
     }
 
+    #[test]
+    fn a_hidden_edge_lies_between_the_last_floor_and_the_first_beam_past_it() {
+        // A camera's coarse sweep (2.5 deg a sample): the floor's last return before a 25 cm
+        // drop at 2.2 m falls 10-30 cm short of the edge.
+        for x_edge in [2.0, 2.1, 2.2, 2.3] {
+            let told = sweep_drop_by(x_edge, 0.25, 2.5, 0.0625);
+            assert_eq!(told.len(), 1, "{told:?}");
+            assert!((told[0].distance_m - x_edge).abs() < 0.12, "edge {x_edge}: {:?}", told[0]);
+        }
+    }
+
+    #[test]
+    fn bob_follows_a_walking_wrist_at_a_cameras_rate() {
+        // The wrist bobs 3 cm at 1.9 Hz while the device sweeps +-20 deg at 0.5 Hz; the
+        // accelerometer at the optical centre, 13 cm ahead, sees both. Sampled at 15 Hz.
+        let w_bob = 2.0 * core::f64::consts::PI * 1.9;
+        let w_sweep = 2.0 * core::f64::consts::PI * 0.5;
+        let pitch = |t: f64| -0.5 + 0.35 * libm::sin(w_sweep * t);
+        let wrist = |t: f64| 0.03 * libm::sin(w_bob * t);
+        let accel = |t: f64| {
+            // d2/dt2 of wrist + a sin(theta(t)), by central differences of the exact motion.
+            let h = 1e-4;
+            let y = |t: f64| wrist(t) + OFFSET_M * libm::sin(pitch(t));
+            (y(t + h) - 2.0 * y(t) + y(t - h)) / (h * h)
+        };
+        let mut bob = Bob::default();
+        let (mut err, mut n) = (std::vec::Vec::new(), 0);
+        for k in 0..150 {
+            let t = k as f64 / 15.0;
+            let dz = bob.update(t, accel(t), OFFSET_M * libm::sin(pitch(t)), 0.6);
+            if t > 4.0 {
+                err.push(dz - wrist(t));
+                n += 1;
+            }
+        }
+        let mean = err.iter().sum::<f64>() / n as f64;
+        let rms = libm::sqrt(err.iter().map(|e| (e - mean) * (e - mean)).sum::<f64>() / n as f64);
+        // (The high-pass leads a 1.9 Hz bob by 16 deg: about 6 mm of it.)
+        assert!(rms < 0.008, "rms error {rms} m against a bob of 2.1 cm rms");
+    }
+
     fn sweep_drop(x_edge: f64, depth: f64) -> Vec<Hazard> {
+        sweep_drop_by(x_edge, depth, 0.3, 0.01)
+    }
+
+    fn sweep_drop_by(x_edge: f64, depth: f64, step_deg: f64, dt_s: f64) -> Vec<Hazard> {
         let mut t = tracker();
         let mut d = Discoverer::new(DiscoverConfig::DEFAULT);
         let mut out = std::vec::Vec::new();
-        for k in 0..200 {
-            let p = (-70.0 + 0.3 * k as f64).to_radians();
+        for k in 0..(60.0 / step_deg) as usize {
+            let p = (-70.0 + step_deg * k as f64).to_radians();
             let (ux, uy) = (libm::cos(p), libm::sin(p));
             let (sx, sy) = (OFFSET_M * ux, WRIST_M + OFFSET_M * uy);
             let t_floor = -sy / uy;
             let r = if sx + t_floor * ux <= x_edge { t_floor } else { (-depth - sy) / uy };
-            let s = RangeSample::new(k as f64 * 0.01, r).with_pitch(p);
+            let s = RangeSample::new(k as f64 * dt_s, r).with_pitch(p);
             let step = t.push(&s);
             out.extend(d.push(&s, &step).iter().copied());
         }

@@ -182,15 +182,30 @@ fn dump(seed: u64, hand: HandClass) {
             &profile
         )
         .iter()
-        .map(|h| (h.hazard.class.name(), h.reach_index))
+        .map(|h| (h.hazard.class.name(), h.reach_index, (h.hazard.edge_x_m * 100.0).round() / 100.0))
         .collect::<Vec<_>>()
     );
+    let cfg = vcane_core::discover::DiscoverConfig {
+        offset_forward_m: 0.13,
+        ..vcane_core::discover::DiscoverConfig::DEFAULT
+    };
+    let mut finder = vcane_core::discover::HazardFinder::new(cfg, r.run.sensor.observation_noise());
     for (i, s) in samples.iter().enumerate() {
+        let s =
+            vcane_core::RangeSample { accel_m_s2: s.accel_m_s2.filter(|_| input == Input::PitchAccel), ..*s };
+        let told = finder.push(&s);
+        let st = finder.last_step().map(|st| format!("{:?}", st.status)).unwrap_or_default();
+        for h in told.iter() {
+            println!("     -> {} id {}", h.class.name(), h.id);
+        }
+        print!("{st:12} ");
         if let (Some(p), Some(rg)) = (s.pitch_rad, s.range_m) {
             let rr = rg + 0.13;
             println!(
-                "{i:4} t {:.3} x {:.3} z {:.3} seg {:?}",
+                "{i:4} t {:.3} wrist {:.3},{:.3} x {:.3} z {:.3} seg {:?}",
                 s.t_s,
+                profile.samples[i].origin[0],
+                profile.samples[i].origin[1],
                 rr * p.cos(),
                 rr * p.sin(),
                 profile.samples[i].segment

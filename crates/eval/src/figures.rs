@@ -198,11 +198,15 @@ pub fn plane_points(
 ) -> Vec<Option<(f64, f64)>> {
     let tau = vcane_core::discover::DiscoverConfig::DEFAULT.bob_time_constant_s;
     let mut bob = vcane_core::discover::Bob::default();
+    let mut lever_up_m = 0.0;
     samples
         .iter()
         .map(|s| {
+            if let Some(p) = s.pitch_rad.filter(|p| p.is_finite()) {
+                lever_up_m = offset_forward_m * p.sin();
+            }
             let dz = match (use_accel, s.accel_m_s2) {
-                (true, Some([_, up])) => bob.update(s.t_s, up, tau),
+                (true, Some([_, up])) => bob.update(s.t_s, up, lever_up_m, tau),
                 _ => 0.0,
             };
             let (r, p) = (s.range_m?, s.pitch_rad?);
