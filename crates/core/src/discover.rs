@@ -541,6 +541,8 @@ pub struct Discoverer {
     bob: Bob,
     /// The optical centre's height above the wrist at the last pitch, metres.
     lever_up_m: f64,
+    /// The last displacement integrated: its sample's time and value.
+    dz_at: Option<(f64, f64)>,
     gait: GaitDetector,
     /// Distance walked since the start as assumed (see [`GaitDetector`]), metres; points are
     /// placed in this walk's frame, distances are told from the wrist.
@@ -573,6 +575,7 @@ impl Discoverer {
             cfg,
             bob: Bob::default(),
             lever_up_m: 0.0,
+            dz_at: None,
             gait: GaitDetector::default(),
             walked_m: 0.0,
             last_t_s: None,
@@ -603,15 +606,7 @@ impl Discoverer {
     /// Feed one sample and the tracker's step for it; returns the hazards announced here.
     pub fn push(&mut self, s: &RangeSample, step: &Step) -> Announcements {
         let mut out = Announcements::default();
-        if let Some(p) = s.pitch_rad.filter(|p| p.is_finite()) {
-            self.lever_up_m = self.cfg.offset_forward_m * libm::sin(p);
-        }
-        let dz = match (self.cfg.use_accel, s.accel_m_s2) {
-            (true, Some([_, up])) => {
-                self.bob.update(s.t_s, up, self.lever_up_m, self.cfg.bob_time_constant_s)
-            }
-            _ => 0.0,
-        };
+        let dz = self.displacement_m(s);
         let (Some(pitch), Some(range)) = (s.pitch_rad, s.range_m) else {
             return out;
         };
@@ -659,6 +654,28 @@ impl Discoverer {
         }
         self.review(step, s.t_s, &mut out);
         out
+    }
+
+    /// The wrist's vertical displacement at this sample: the accelerometer's ([`Bob`]), or 0.
+    /// Integrated once per sample: [`Discoverer::push`] asks for it unless it was asked for
+    /// this sample first.
+    pub fn displacement_m(&mut self, s: &RangeSample) -> f64 {
+        if let Some((t_s, dz)) = self.dz_at {
+            if t_s == s.t_s {
+                return dz;
+            }
+        }
+        if let Some(p) = s.pitch_rad.filter(|p| p.is_finite()) {
+            self.lever_up_m = self.cfg.offset_forward_m * libm::sin(p);
+        }
+        let dz = match (self.cfg.use_accel, s.accel_m_s2) {
+            (true, Some([_, up])) if up.is_finite() => {
+                self.bob.update(s.t_s, up, self.lever_up_m, self.cfg.bob_time_constant_s)
+            }
+            _ => 0.0,
+        };
+        self.dz_at = Some((s.t_s, dz));
+        dz
     }
 
     /// Add a point to the current segment.
@@ -778,6 +795,12 @@ impl Discoverer {
             && libm::fabs(s.slope_rad()) <= self.cfg.level_slope_rad
     }
 
+    /// Whether every point of `s` lies within half a step of the reference's height.
+    fn at_level(&self, base: &Surface, s: &Surface) -> bool {
+        let (level, tol) = (base.mean_z_m(), 0.5 * self.cfg.min_step_m);
+        s.z_min > level - tol && s.z_max < level + tol
+    }
+
     fn is_steep(&self, s: &Surface) -> bool {
         s.n >= 2 && libm::fabs(s.slope_rad()) > self.cfg.max_ramp_slope_rad
     }
@@ -802,6 +825,14 @@ impl Discoverer {
             s = piece;
         }
         let dz = s.mean_z_m() - base.mean_z_m();
+        if closed && self.face.is_none() && !self.is_level(&s) && self.at_level(&base, &s) {
+            // A piece too short to call level, every point at the reference's height: more of
+            // the same floor (a walking hand's bob cuts a grazing floor into such pieces).
+            let mut b = base;
+            b.absorb(&s);
+            self.base = Some(b);
+            return;
+        }
         if self.is_level(&s) {
             if libm::fabs(dz) < self.cfg.min_step_m
                 && self.face.is_none_or(|f| f.rise_m(&base) < self.cfg.min_step_m)
@@ -1141,6 +1172,19 @@ fn highest(s: &Surface) -> Point {
     if s.last.z_m >= s.first.z_m { s.last } else { s.first }
 }
 
+/// The sample as a wrist that did not bob would have seen the same point: its range and pitch
+/// about the wrist `dz_m` lower (the point `(r + a)(cos theta, sin theta)` raised by `dz_m`).
+/// A fixed-pivot tracker then sees a floor as a floor while the hand bobs.
+fn steady_wrist(s: &RangeSample, dz_m: f64, offset_forward_m: f64) -> RangeSample {
+    let (Some(r), Some(p)) = (s.range_m, s.pitch_rad) else { return *s };
+    if dz_m == 0.0 || !(r.is_finite() && p.is_finite()) {
+        return *s;
+    }
+    let a = offset_forward_m;
+    let (x, z) = ((r + a) * libm::cos(p), (r + a) * libm::sin(p) + dz_m);
+    RangeSample { range_m: Some(libm::sqrt(x * x + z * z) - a), pitch_rad: Some(libm::atan2(z, x)), ..*s }
+}
+
 /// The discoverer with its own segmentation: a known-angle tracker (pitch for every sample),
 /// whatever tracker the device runs for its edge cues. Its edges cut the points into surfaces;
 /// its settings are the tuned known-angle ones ([`crate::track::tuned`]). Samples without pitch
@@ -1188,7 +1232,8 @@ impl HazardFinder {
         if s.pitch_rad.is_none() {
             return Announcements::default();
         }
-        let step = self.tracker.push(s);
+        let dz = self.discoverer.displacement_m(s);
+        let step = self.tracker.push(&steady_wrist(s, dz, self.discoverer.cfg.offset_forward_m));
         self.last = Some((step, s.t_s));
         self.discoverer.push(s, &step)
     }
