@@ -660,10 +660,10 @@ impl Discoverer {
     /// Integrated once per sample: [`Discoverer::push`] asks for it unless it was asked for
     /// this sample first.
     pub fn displacement_m(&mut self, s: &RangeSample) -> f64 {
-        if let Some((t_s, dz)) = self.dz_at {
-            if t_s == s.t_s {
-                return dz;
-            }
+        if let Some((t_s, dz)) = self.dz_at
+            && t_s == s.t_s
+        {
+            return dz;
         }
         if let Some(p) = s.pitch_rad.filter(|p| p.is_finite()) {
             self.lever_up_m = self.cfg.offset_forward_m * libm::sin(p);
