@@ -444,6 +444,47 @@ struct StepMark {
     run_sum_m: f64,
 }
 
+/// The first returns more than a step below the reference on the way out.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+struct Descent {
+    /// The reference's first index.
+    base: u64,
+    depths_m: [f64; 8],
+    n: usize,
+}
+
+impl Descent {
+    fn record(&mut self, base: &Surface, p: &Point, min_step_m: f64) {
+        if self.base != base.first.index {
+            *self = Descent { base: base.first.index, ..Descent::default() };
+        }
+        let depth = base.mean_z_m() - p.z_m;
+        if depth >= min_step_m && self.n < self.depths_m.len() {
+            self.depths_m[self.n] = depth;
+            self.n += 1;
+        }
+    }
+
+    /// The number of steps of a drop of `drop_m` below `base` when returns were met between
+    /// at whole rises: the fewest steps (two or more, each of a step's height) that put every
+    /// such return near a tread. `None` when there were too few or none fits.
+    fn steps(&self, base: &Surface, drop_m: f64, cfg: &DiscoverConfig) -> Option<u32> {
+        if self.base != base.first.index {
+            return None;
+        }
+        let between = &self.depths_m[..self.n];
+        let between = || between.iter().copied().filter(|&d| d < drop_m - 0.5 * cfg.min_step_m);
+        if between().count() < DESCENT_POINTS {
+            return None;
+        }
+        (2..=MAX_DESCENT_STEPS).find(|&k| {
+            let rise = drop_m / k as f64;
+            let whole = |d: f64| libm::fabs(d / rise - libm::round(d / rise)) <= DESCENT_TOLERANCE;
+            (cfg.min_step_m..=cfg.max_step_m).contains(&rise) && between().all(whole)
+        })
+    }
+}
+
 /// A face rising from the reference (a riser, a wall, an obstacle, a run of stairs whose
 /// treads fall between samples).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -487,6 +528,12 @@ struct Known {
 const KNOWN: usize = 8;
 /// The shortest tread of a stair, metres.
 const MIN_STAIR_RUN_M: f64 = 0.15;
+/// Returns between a floor and the bottom of a drop that make it a stair looked down on.
+const DESCENT_POINTS: usize = 2;
+/// How far from a whole number of rises each of them may be (a share of the rise).
+const DESCENT_TOLERANCE: f64 = 0.3;
+/// The most steps a stair looked down on is counted to.
+const MAX_DESCENT_STEPS: u32 = 8;
 /// Consecutive points off the reference's level that split a segment.
 const SPLIT_POINTS: usize = 4;
 /// How far off the level they must be, metres.
@@ -561,6 +608,10 @@ pub struct Discoverer {
     face: Option<Face>,
     /// The last step of this sweep, for stairs.
     last_step: Option<StepMark>,
+    /// Depths below the reference of the first returns more than a step below it on the way
+    /// out (a stair looked down on: each tread glimpsed past the edge above it), metres, and the
+    /// reference they were measured from (its first index).
+    descent: Descent,
     dir: Option<Direction>,
     extreme_pitch_rad: f64,
     sweep: u32,
@@ -585,6 +636,7 @@ impl Discoverer {
             base: None,
             face: None,
             last_step: None,
+            descent: Descent::default(),
             dir: None,
             extreme_pitch_rad: 0.0,
             sweep: 0,
@@ -628,6 +680,9 @@ impl Discoverer {
             z_m: r * libm::sin(pitch) + dz,
             pitch_rad: pitch,
         };
+        if let Some(base) = self.base.filter(|_| self.outward()) {
+            self.descent.record(&base, &p, self.cfg.min_step_m);
+        }
         match step.status {
             Status::NoReturn => {}
             Status::Candidate => self.held = Some(p),
@@ -770,6 +825,7 @@ impl Discoverer {
         self.base = None;
         self.face = None;
         self.last_step = None;
+        self.descent = Descent::default();
         self.cur = None;
         self.held = None;
         self.sweep += 1;
@@ -953,6 +1009,15 @@ impl Discoverer {
         // Which side is farther decides whose view this is (the hand's wobble sends the beam
         // back and forth within a sweep).
         let outward = s.mean_x_m() >= base.mean_x_m();
+        if outward
+            && self.face.is_none_or(|f| f.closed.is_none() && f.told.is_none())
+            && libm::fabs(dz) < self.cfg.max_step_m
+            && libm::fabs(s.first.z_m - base.mean_z_m()) < self.cfg.min_step_m
+        {
+            // It leaves the floor's height gradually, no riser (a segment of its own) or hidden
+            // edge between: a slope (a ramp, told once long enough), not a step.
+            return;
+        }
         let face = self.face.take();
         let face_rise = face.map(|f| f.rise_m(&base));
         self.base = Some(s);
@@ -1025,6 +1090,19 @@ impl Discoverer {
             }
         }
         let margin = libm::fabs(height) - self.cfg.min_step_m;
+        // Looking down a stair: treads glimpsed on the way down, at whole rises below the floor.
+        let treads =
+            if outward && height < 0.0 { self.descent.steps(&base, -height, &self.cfg) } else { None };
+        if let Some(k) = treads {
+            let k = k as f64;
+            let slot =
+                self.announce(HazardClass::StairsDown, edge, Some(height / k), None, step, t_s, margin, out);
+            if let Some(kn) = slot.and_then(|k| self.known[k].as_mut()) {
+                kn.hazard.steps = Some(k as u32);
+            }
+            self.last_step = None;
+            return;
+        }
         let slot = self.announce(class, edge, Some(height), None, step, t_s, margin, out);
         self.last_step =
             slot.map(|hazard| StepMark { edge_x_m: edge, rise_m: height, hazard, steps: 1, run_sum_m: 0.0 });
