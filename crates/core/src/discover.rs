@@ -1334,7 +1334,7 @@ impl HazardFinder {
 mod tests {
     use super::*;
     use crate::track::tuned::{self, ModelKind, Settings};
-    use crate::track::{DecisionRule, ObservationNoise};
+    use crate::track::{DecisionRule, Feature, ObservationNoise};
 
     const WRIST_M: f64 = 1.0;
     const OFFSET_M: f64 = 0.13;
@@ -1482,6 +1482,123 @@ mod tests {
         let rms = libm::sqrt(err.iter().map(|e| (e - mean) * (e - mean)).sum::<f64>() / n as f64);
         // (The high-pass leads a 1.9 Hz bob by 16 deg: about 6 mm of it.)
         assert!(rms < 0.008, "rms error {rms} m against a bob of 2.1 cm rms");
+    }
+
+    /// Range along the beam at `pitch` to a ground profile: a polyline of `(x, height)`
+    /// corners (heights relative to the floor under the wrist), or `None` past its end.
+    fn cast(pitch: f64, ground: &[(f64, f64)]) -> Option<f64> {
+        let (ux, uy) = (libm::cos(pitch), libm::sin(pitch));
+        let (sx, sy) = (OFFSET_M * ux, WRIST_M + OFFSET_M * uy);
+        let mut best: Option<f64> = None;
+        for w in ground.windows(2) {
+            let ((x0, y0), (x1, y1)) = (w[0], w[1]);
+            let (ex, ey) = (x1 - x0, y1 - y0);
+            let det = ux * (-ey) - uy * (-ex);
+            if libm::fabs(det) < 1e-12 {
+                continue;
+            }
+            let (bx, by) = (x0 - sx, y0 - sy);
+            let t = (bx * (-ey) - by * (-ex)) / det;
+            let u = (ux * by - uy * bx) / det;
+            if t > 0.0 && (0.0..=1.0).contains(&u) && best.is_none_or(|b| t < b) {
+                best = Some(t);
+            }
+        }
+        best
+    }
+
+    /// A sweep outward from -70 deg, `step_deg` a sample, over a ground profile.
+    fn sweep_ground(ground: &[(f64, f64)], step_deg: f64, dt_s: f64, end_deg: f64) -> Vec<Hazard> {
+        let mut t = tracker();
+        let mut d = Discoverer::new(DiscoverConfig { offset_forward_m: OFFSET_M, ..DiscoverConfig::DEFAULT });
+        let mut out = std::vec::Vec::new();
+        let n = ((end_deg + 70.0) / step_deg) as usize;
+        let mut last = None;
+        for k in 0..=n {
+            let p = (-70.0 + step_deg * k as f64).to_radians();
+            let mut s = RangeSample::new(k as f64 * dt_s, 0.0).with_pitch(p);
+            s.range_m = cast(p, ground);
+            let step = t.push(&s);
+            out.extend(d.push(&s, &step).iter().copied());
+            last = Some((step, s.t_s));
+        }
+        if let Some((step, t_s)) = last {
+            out.extend(d.finish(&step, t_s).iter().copied());
+        }
+        out
+    }
+
+    #[test]
+    fn a_stair_looked_down_on_is_told_from_the_treads_it_glimpses() {
+        // Four 15 cm steps down from 1.6 m, 32 cm treads: from a wrist 1 m up each tread shows
+        // past the edge above it for a few centimetres only.
+        let mut ground = std::vec![(0.0, 0.0), (1.6, 0.0)];
+        for i in 1..=4 {
+            let x = 1.6 + 0.32 * (i - 1) as f64;
+            ground.push((x, -0.15 * i as f64));
+            ground.push((x + 0.32, -0.15 * i as f64));
+        }
+        ground.push((8.0, -0.6));
+        let told = sweep_ground(&ground, 0.3, 0.01, -15.0);
+        assert!(!told.is_empty());
+        let last = told.iter().rev().find(|h| h.id == told[0].id).unwrap();
+        assert_eq!(last.class, HazardClass::StairsDown, "{told:?}");
+        // A drop-off as deep, nothing between: one step down.
+        let told = sweep_ground(&[(0.0, 0.0), (1.6, 0.0), (1.6, -0.6), (8.0, -0.6)], 0.3, 0.01, -15.0);
+        assert_eq!(told.iter().map(|h| h.class).collect::<std::vec::Vec<_>>(), [HazardClass::StepDown]);
+    }
+
+    #[test]
+    fn a_floor_that_rises_gently_is_a_ramp_not_a_step() {
+        for (slope_deg, class) in [(6.0, Some(HazardClass::RampUp)), (2.0, None)] {
+            let told = gentle_rise(slope_deg);
+            assert_eq!(told.first().map(|h| h.class), class, "{slope_deg} deg: {told:?}");
+            assert!(told.iter().all(|h| h.class != HazardClass::StepUp), "{slope_deg} deg: {told:?}");
+        }
+    }
+
+    /// A slope from 1.8 m, 3 m long, swept at 0.2 deg a sample; the segmentation cuts it (a
+    /// crease) where it is 4 cm up, as a tracker does when a wobble meets it.
+    fn gentle_rise(slope_deg: f64) -> Vec<Hazard> {
+        let rise = 3.0 * libm::tan(slope_deg.to_radians());
+        let ground = [(0.0, 0.0), (1.8, 0.0), (4.8, rise), (9.0, rise)];
+        let mut d = Discoverer::new(DiscoverConfig { offset_forward_m: OFFSET_M, ..DiscoverConfig::DEFAULT });
+        let (mut told, mut cut) = (std::vec::Vec::new(), None);
+        for k in 0..=280u64 {
+            let p = (-70.0 + 0.2 * k as f64).to_radians();
+            let mut s = RangeSample::new(k as f64 * 0.01, 0.0).with_pitch(p);
+            s.range_m = cast(p, &ground);
+            let height = s.range_m.map_or(0.0, |r| WRIST_M + (r + OFFSET_M) * libm::sin(p));
+            let status = match cut {
+                None if height > 0.04 => {
+                    cut = Some(k);
+                    Status::Candidate
+                }
+                Some(c) if c + 1 == k => Status::Decided,
+                _ => Status::Tracking,
+            };
+            let feature = (status == Status::Decided).then(|| Feature {
+                index: k - 1,
+                decided_index: k,
+                t_s: s.t_s - 0.01,
+                decided_t_s: s.t_s,
+                kind: crate::track::FeatureKind::Crease,
+                range_before_m: 0.0,
+                range_after_m: 0.0,
+                pitch_rad: Some(p),
+            });
+            let step = Step {
+                index: k,
+                status,
+                predicted_m: None,
+                filtered_m: None,
+                nis: None,
+                feature,
+                glitch_index: None,
+            };
+            told.extend(d.push(&s, &step).iter().copied());
+        }
+        told
     }
 
     fn sweep_drop(x_edge: f64, depth: f64) -> Vec<Hazard> {
