@@ -288,6 +288,168 @@ impl Bob {
     }
 }
 
+/// How flat the sweep's first surface must be to be its floor, metres (a walking hand's bob
+/// of a few centimetres, well below a step).
+const FLOOR_BAND_M: f64 = 0.03;
+
+/// Observations of the bob a [`FloorBob`] keeps.
+const FLOOR_BOB_POINTS: usize = 24;
+/// Step frequencies a [`FloorBob`] tries, Hz: from this ...
+const FLOOR_BOB_F0_HZ: f64 = 1.5;
+/// ... in these steps ...
+const FLOOR_BOB_DF_HZ: f64 = 0.1;
+/// ... this many.
+const FLOOR_BOB_FREQUENCIES: usize = 9;
+
+/// The wrist's bob without an accelerometer, from the floor: while the beam is on the level
+/// reference, each return's height off the reference's level is the bob (a walking hand's
+/// 2-4 cm at the step frequency, which a fixed-pivot view puts into every point). A sinusoid
+/// at the step frequency (the best of 1.5-2.3 Hz) fitted to the last second or so of them
+/// carries the bob on past the floor's end, where a step's height is read, for as long as the
+/// fit is young. It is fitted only when it explains most of the heights' spread, so a still
+/// hand's floor gives none. (`cargo run --release -p vcane-eval --example fitdiag`, fed the
+/// true wrist height of the tuning split's walking traces: 1.6-2.2 cm off 0.15-0.3 s ahead,
+/// against 3.7-4.4 cm of bob in that time; 0.6-1.1 cm against 2.7-3.1 on the gait model.)
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct FloorBob {
+    obs: [(f64, f64); FLOOR_BOB_POINTS],
+    /// The reference they were seen on (its first index).
+    base: u64,
+    n: usize,
+    next: usize,
+    /// The fit: reference time, angular frequency, cosine and sine amplitudes (metres).
+    fit: Option<(f64, f64, f64, f64)>,
+}
+
+impl Default for FloorBob {
+    fn default() -> Self {
+        FloorBob { obs: [(0.0, 0.0); FLOOR_BOB_POINTS], base: 0, n: 0, next: 0, fit: None }
+    }
+}
+
+/// Returns and seconds of floor a fit needs, and how long past its newest observation it is
+/// used.
+const FLOOR_BOB_MIN_POINTS: usize = 8;
+/// The least time between two observations, seconds.
+const FLOOR_BOB_SPACING_S: f64 = 0.05;
+const FLOOR_BOB_SPAN_S: f64 = 0.6;
+const FLOOR_BOB_REACH_S: f64 = 0.6;
+/// The largest bob amplitude believed, metres (beyond, the reference is no floor) ...
+const FLOOR_BOB_MAX_M: f64 = 0.06;
+/// ... the smallest (below, a still hand's noise) ...
+const FLOOR_BOB_MIN_M: f64 = 0.01;
+/// ... and the most of the heights' variance the sinusoid may leave unexplained.
+const FLOOR_BOB_UNEXPLAINED: f64 = 0.5;
+
+impl FloorBob {
+    /// A return on the reference at `t_s`, `off_m` above its level (with the bob as fitted so
+    /// far taken off); refits.
+    pub fn observe(&mut self, t_s: f64, off_m: f64) {
+        let newest = self.obs[(self.next + FLOOR_BOB_POINTS - 1) % FLOOR_BOB_POINTS].0;
+        if self.n > 0 && t_s - newest < FLOOR_BOB_SPACING_S {
+            // A fast sensor's returns, thinned so that the points cover a second or so.
+            return;
+        }
+        let raw = off_m + self.offset_m(t_s);
+        self.obs[self.next] = (t_s, raw);
+        self.next = (self.next + 1) % FLOOR_BOB_POINTS;
+        self.n = (self.n + 1).min(FLOOR_BOB_POINTS);
+        self.fit = self.refit(t_s);
+    }
+
+    /// The bob at `t_s` as a return's height sees it (the wrist's displacement is its negative),
+    /// metres: 0 without a young fit.
+    pub fn offset_m(&self, t_s: f64) -> f64 {
+        match self.fit {
+            Some((t0, w, a, b)) if t_s - t0 <= FLOOR_BOB_REACH_S => {
+                let u = w * (t_s - t0);
+                a * libm::cos(u) + b * libm::sin(u)
+            }
+            _ => 0.0,
+        }
+    }
+
+    /// Forget the observations (the floor ended, or the hand stopped walking).
+    pub fn reset(&mut self) {
+        *self = FloorBob::default();
+    }
+
+    fn refit(&self, t_now: f64) -> Option<(f64, f64, f64, f64)> {
+        let pts = &self.obs[..self.n];
+        let oldest = pts.iter().map(|p| p.0).fold(f64::INFINITY, f64::min);
+        if self.n < FLOOR_BOB_MIN_POINTS || t_now - oldest < FLOOR_BOB_SPAN_S {
+            return None;
+        }
+        let mut best: Option<(f64, f64, f64, f64)> = None;
+        for i in 0..FLOOR_BOB_FREQUENCIES {
+            let w = 2.0 * core::f64::consts::PI * (FLOOR_BOB_F0_HZ + FLOOR_BOB_DF_HZ * i as f64);
+            let Some((c, residual)) = fit_sinusoid(pts, t_now, w) else { continue };
+            if best.is_none_or(|b| residual < b.0) {
+                best = Some((residual, w, c[1], c[2]));
+            }
+        }
+        let (residual, w, a, b) = best?;
+        // A bob, not noise: centimetres, and most of what the floor's heights vary by.
+        let n = pts.len() as f64;
+        let mean = pts.iter().map(|p| p.1).sum::<f64>() / n;
+        let spread = pts.iter().map(|p| (p.1 - mean) * (p.1 - mean)).sum::<f64>();
+        let amplitude = libm::sqrt(a * a + b * b);
+        let clear = residual <= FLOOR_BOB_UNEXPLAINED * spread;
+        ((FLOOR_BOB_MIN_M..=FLOOR_BOB_MAX_M).contains(&amplitude) && clear).then_some((t_now, w, a, b))
+    }
+}
+
+/// Least squares of `c0 + c1 cos(w (t - t0)) + c2 sin(w (t - t0))` to the points: the
+/// coefficients and the sum of squared residuals.
+fn fit_sinusoid(pts: &[(f64, f64)], t0: f64, w: f64) -> Option<([f64; 3], f64)> {
+    let mut a = [[0.0f64; 3]; 3];
+    let mut b = [0.0f64; 3];
+    let basis = |t: f64| {
+        let u = w * (t - t0);
+        [1.0, libm::cos(u), libm::sin(u)]
+    };
+    for &(t, v) in pts {
+        let x = basis(t);
+        for r in 0..3 {
+            for q in 0..3 {
+                a[r][q] += x[r] * x[q];
+            }
+            b[r] += x[r] * v;
+        }
+    }
+    let c = solve3(a, b)?;
+    let residual = pts
+        .iter()
+        .map(|&(t, v)| {
+            let x = basis(t);
+            let e = v - (c[0] * x[0] + c[1] * x[1] + c[2] * x[2]);
+            e * e
+        })
+        .sum();
+    Some((c, residual))
+}
+
+/// `a x = b` for a 3 x 3 system (Cramer's rule), `None` when it is singular.
+fn solve3(a: [[f64; 3]; 3], b: [f64; 3]) -> Option<[f64; 3]> {
+    let det = |m: [[f64; 3]; 3]| {
+        m[0][0] * (m[1][1] * m[2][2] - m[1][2] * m[2][1]) - m[0][1] * (m[1][0] * m[2][2] - m[1][2] * m[2][0])
+            + m[0][2] * (m[1][0] * m[2][1] - m[1][1] * m[2][0])
+    };
+    let d = det(a);
+    if libm::fabs(d) < 1e-12 {
+        return None;
+    }
+    let mut x = [0.0; 3];
+    for (k, xk) in x.iter_mut().enumerate() {
+        let mut m = a;
+        for r in 0..3 {
+            m[r][k] = b[r];
+        }
+        *xk = det(m) / d;
+    }
+    Some(x)
+}
+
 /// A point of the sweep relative to the wrist.
 #[derive(Clone, Copy, Debug, PartialEq)]
 struct Point {
@@ -590,6 +752,10 @@ pub struct Discoverer {
     lever_up_m: f64,
     /// The last displacement integrated: its sample's time and value.
     dz_at: Option<(f64, f64)>,
+    /// The bob seen on the floor, for samples without an accelerometer's.
+    floor_bob: FloorBob,
+    /// Whether the last sample's displacement was the accelerometer's.
+    accel_bob: bool,
     gait: GaitDetector,
     /// Distance walked since the start as assumed (see [`GaitDetector`]), metres; points are
     /// placed in this walk's frame, distances are told from the wrist.
@@ -627,6 +793,8 @@ impl Discoverer {
             bob: Bob::default(),
             lever_up_m: 0.0,
             dz_at: None,
+            floor_bob: FloorBob::default(),
+            accel_bob: false,
             gait: GaitDetector::default(),
             walked_m: 0.0,
             last_t_s: None,
@@ -683,6 +851,9 @@ impl Discoverer {
         if let Some(base) = self.base.filter(|_| self.outward()) {
             self.descent.record(&base, &p, self.cfg.min_step_m);
         }
+        if !self.accel_bob {
+            self.watch_floor_bob(&p);
+        }
         match step.status {
             Status::NoReturn => {}
             Status::Candidate => self.held = Some(p),
@@ -723,14 +894,29 @@ impl Discoverer {
         if let Some(p) = s.pitch_rad.filter(|p| p.is_finite()) {
             self.lever_up_m = self.cfg.offset_forward_m * libm::sin(p);
         }
-        let dz = match (self.cfg.use_accel, s.accel_m_s2) {
-            (true, Some([_, up])) if up.is_finite() => {
-                self.bob.update(s.t_s, up, self.lever_up_m, self.cfg.bob_time_constant_s)
-            }
-            _ => 0.0,
+        let accel = s.accel_m_s2.filter(|[_, up]| self.cfg.use_accel && up.is_finite());
+        self.accel_bob = accel.is_some();
+        let dz = match accel {
+            Some([_, up]) => self.bob.update(s.t_s, up, self.lever_up_m, self.cfg.bob_time_constant_s),
+            None => -self.floor_bob.offset_m(s.t_s),
         };
         self.dz_at = Some((s.t_s, dz));
         dz
+    }
+
+    /// A return at the reference's level shows the bob (see [`FloorBob`]).
+    fn watch_floor_bob(&mut self, p: &Point) {
+        if let Some(base) = self.base {
+            if self.floor_bob.base != base.first.index {
+                // Another level: its heights are off the last one's by a step.
+                let fit = self.floor_bob.fit;
+                self.floor_bob = FloorBob { base: base.first.index, fit, ..FloorBob::default() };
+            }
+            let off = p.z_m - base.mean_z_m();
+            if libm::fabs(off) < self.cfg.min_step_m {
+                self.floor_bob.observe(p.t_s, off);
+            }
+        }
     }
 
     /// Add a point to the current segment.
@@ -848,7 +1034,13 @@ impl Discoverer {
     fn is_level(&self, s: &Surface) -> bool {
         s.n >= self.cfg.min_level_points
             && s.extent_x_m() >= self.cfg.min_level_extent_m
-            && libm::fabs(s.slope_rad()) <= self.cfg.level_slope_rad
+            && (libm::fabs(s.slope_rad()) <= self.cfg.level_slope_rad || self.first_floor(s))
+    }
+
+    /// The sweep's first surface when it has none yet, flat within a bob: the floor at the
+    /// user's feet, which a walking hand's bob tilts over the short stretch a segment covers.
+    fn first_floor(&self, s: &Surface) -> bool {
+        !self.accel_bob && self.base.is_none() && s.extent_z_m() <= FLOOR_BAND_M
     }
 
     /// Whether every point of `s` lies within half a step of the reference's height.
@@ -1316,6 +1508,16 @@ impl HazardFinder {
         self.discoverer.push(s, &step)
     }
 
+    /// The wrist's vertical displacement used for the last sample, metres (diagnostics).
+    pub fn last_displacement_m(&self) -> f64 {
+        self.discoverer.dz_at.map_or(0.0, |d| d.1)
+    }
+
+    /// The discoverer (diagnostics).
+    pub fn discoverer(&self) -> &Discoverer {
+        &self.discoverer
+    }
+
     /// The segmentation's step for the last sample pushed (diagnostics).
     pub fn last_step(&self) -> Option<&Step> {
         self.last.as_ref().map(|(s, _)| s)
@@ -1441,6 +1643,29 @@ mod tests {
         assert_eq!(told[0].class, HazardClass::StepDown);
         assert!((told[0].height_m.unwrap() + 0.2).abs() < 0.02, "{:?}", told[0]);
         assert!((told[0].distance_m - 1.6).abs() < 0.1, "{:?}", told[0]);
+    }
+
+    #[test]
+    fn the_floor_shows_the_bob_and_carries_it_past_the_floors_end() {
+        let bob = |t: f64| 0.03 * libm::sin(2.0 * core::f64::consts::PI * 1.9 * t + 0.4);
+        let mut f = FloorBob::default();
+        for k in 0..30 {
+            let t = k as f64 / 15.0;
+            f.observe(t, bob(t) - f.offset_m(t));
+        }
+        // 0.1-0.4 s past the last return on the floor.
+        for dt in [0.1, 0.2, 0.3, 0.4] {
+            let t = 29.0 / 15.0 + dt;
+            assert!((f.offset_m(t) - bob(t)).abs() < 0.005, "{dt}: {} against {}", f.offset_m(t), bob(t));
+        }
+        assert_eq!(f.offset_m(29.0 / 15.0 + 0.7), 0.0, "an old fit is not used");
+        // A still hand: a floor's heights scatter by the sensor's noise, and nothing is fitted.
+        let mut f = FloorBob::default();
+        for k in 0..30 {
+            let u = libm::sin(k as f64 * 12.9898) * 43758.5453;
+            f.observe(k as f64 / 15.0, 0.008 * (2.0 * (u - libm::floor(u)) - 1.0));
+        }
+        assert_eq!(f.offset_m(2.0), 0.0);
     }
 
     #[test]

@@ -194,11 +194,16 @@ fn dump(seed: u64, hand: HandClass) {
         let s =
             vcane_core::RangeSample { accel_m_s2: s.accel_m_s2.filter(|_| input == Input::PitchAccel), ..*s };
         let told = finder.push(&s);
+
         let st = finder.last_step().map(|st| format!("{:?}", st.status)).unwrap_or_default();
         for h in told.iter() {
             println!("     -> {} id {}", h.class.name(), h.id);
         }
-        print!("{st:12} ");
+        print!(
+            "{st:12} dz {:+.4} base {:?} ",
+            finder.last_displacement_m(),
+            finder.discoverer().reference().map(|b| (b.points(), (b.mean_z_m() * 1000.0).round() / 1000.0))
+        );
         if let (Some(p), Some(rg)) = (s.pitch_rad, s.range_m) {
             let rr = rg + 0.13;
             println!(
