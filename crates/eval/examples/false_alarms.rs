@@ -1,6 +1,6 @@
 //! Where a moving-pivot tracker's false features fall, on the tuning split only:
 //! `cargo run --release -p vcane-eval --example false_alarms` (`HAND=gait` for the parametric
-//! gait model instead of the real traces, `DET=pg` for pitch only, `MISSES=1` to list the missed
+//! gait model instead of the real traces, `HAND=real` for the standing hand, `DET=pg` for pitch only, `MISSES=1` to list the missed
 //! hazards instead, `DUMP=1` for the samples around each false feature or miss). One line per
 //! false feature (trace, sensor, scene, seed, sample, whether it came before the sweep's first
 //! true transition, the true range and incidence there, the feature), then the counts: how many
@@ -15,6 +15,7 @@ use vcane_eval::suite::{HandClass, SensorClass, Split, suite};
 fn main() {
     let hand = match std::env::var("HAND").as_deref() {
         Ok("gait") => HandClass::WalkGait,
+        Ok("real") => HandClass::Real,
         _ => HandClass::WalkTrace,
     };
     let model = match std::env::var("DET").as_deref() {
@@ -26,6 +27,8 @@ fn main() {
     let gate_nis = vcane_core::track::stats::chi2_1dof_threshold(gate);
     let sensors = [SensorClass::Camera15, SensorClass::Camera30, SensorClass::Lidar100];
     let (mut runs, mut false_alarms, mut first, mut far, mut cusum) = (0u32, 0u32, 0u32, 0u32, 0u32);
+    let mut walk_share = (0usize, 0usize);
+    let mut per_sensor: std::collections::BTreeMap<String, (usize, usize)> = Default::default();
     for run in suite(hand, Split::Tune, &[20.0, 45.0], &sensors, 2) {
         let sensor = run.sensor;
         let (p, drawn) = run.simulate().expect("the suite simulates");
@@ -40,8 +43,24 @@ fn main() {
             noise: sensor.observation_noise(),
             pitch_sigma_rad: tuned::PITCH_SIGMA_RAD,
         });
-        let steps: Vec<_> = samples.iter().map(|s| tracker.push(s)).collect();
+        let mut p_walk = Vec::new();
+        let steps: Vec<_> = samples
+            .iter()
+            .map(|s| {
+                let st = tracker.push(s);
+                p_walk.push(match tracker.model() {
+                    vcane_core::track::AnyModel::GaitBank(b) => b.p_walk(),
+                    _ => 0.0,
+                });
+                st
+            })
+            .collect();
         let feats: Vec<_> = steps.iter().filter_map(|s| s.feature).collect();
+        walk_share.0 += p_walk.iter().filter(|&&p| p > 0.4).count();
+        walk_share.1 += p_walk.len();
+        let e = per_sensor.entry(format!("{sensor:?}")).or_insert((0usize, 0usize));
+        e.0 += p_walk.iter().filter(|&&p| p > 0.4).count();
+        e.1 += p_walk.len();
         let sc = score(&p.transitions, &feats, sensor.rate_hz(), samples.len());
         runs += 1;
         let trace = drawn.trace.as_deref().unwrap_or("-");
@@ -76,12 +95,13 @@ fn main() {
                     feats.iter().filter(|f| f.decided_index + 3 >= h.index).min_by_key(|f| f.decided_index);
                 let (r, inc) = here(h.index);
                 println!(
-                    "missed {trace} {sensor:?} {} {} seed {} at {} {:?} range {r:.2} m incidence {inc:.0} deg; next feature {:?}",
+                    "missed {trace} {sensor:?} {} {} seed {} at {} {:?} range {r:.2} m incidence {inc:.0} deg p_walk {:.2}; next feature {:?}",
                     run.scene,
                     run.trajectory,
                     run.seed,
                     h.index,
                     h.class,
+                    p_walk[h.index as usize],
                     next.map(|f| (f.decided_index as i64 - h.index as i64, f.kind)),
                 );
                 dump(h.index);
@@ -116,5 +136,12 @@ fn main() {
             "{runs} sweeps, {false_alarms} false features ({:.3} a sweep): {first} before the first transition, {far} beyond 2.5 m, {cusum} decided by the CUSUM",
             f64::from(false_alarms) / f64::from(runs.max(1))
         );
+    }
+    println!(
+        "the walking model decides at {:.1} % of samples",
+        100.0 * walk_share.0 as f64 / walk_share.1.max(1) as f64
+    );
+    for (k, (w, n)) in per_sensor {
+        println!("  {k}: {:.1} %", 100.0 * w as f64 / n.max(1) as f64);
     }
 }

@@ -19,7 +19,11 @@ fn main() {
                 for r in &runs {
                     let scene = generate_scene(r.class, r.run.split, r.run.seed).unwrap();
                     let (profile, _, _) = r.run.simulate_in(scene).unwrap();
-                    let mut g = vcane_core::discover::GaitDetector::default();
+                    let mut g = if std::env::var("QUICK").is_ok() {
+                        vcane_core::discover::GaitDetector::quick()
+                    } else {
+                        vcane_core::discover::GaitDetector::default()
+                    };
                     let (mut rn, mut rw) = (0, 0);
                     let mut lv = Vec::new();
                     for s in profile.measured() {

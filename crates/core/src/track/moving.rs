@@ -709,9 +709,10 @@ impl PlaneModel for MovingPivot {
     }
 }
 
-/// Probability that a hand that was walking (or still) at one sample is so at the next: the
-/// bank's Markov switch, per sample.
-const STAY: f64 = 0.98;
+/// The bank's Markov switch between walking and standing: the mean time between switches,
+/// seconds (a person stops or starts walking every few seconds at most; per sample, the
+/// probability of staying is `exp(-dt / SWITCH_TIME_S)`, whatever the sensor's rate).
+const SWITCH_TIME_S: f64 = 5.0;
 
 /// The walking model predicts unless the still one is at least this much more probable than
 /// it, with pitch only (`vcane eval --split tune`: the tighter still model, chosen at even odds,
@@ -745,6 +746,8 @@ pub struct GaitBank {
     /// The announced sample's time and acceleration, and the last time fed to `gait`.
     next: (f64, Option<[f64; 2]>),
     gait_t_s: Option<f64>,
+    /// The probability of staying walking (or still) from the last sample to this one.
+    stay: f64,
 }
 
 impl GaitBank {
@@ -758,6 +761,7 @@ impl GaitBank {
             gait: GaitDetector::quick(),
             next: (0.0, None),
             gait_t_s: None,
+            stay: 1.0,
         }
     }
 
@@ -784,7 +788,7 @@ impl GaitBank {
     }
 
     fn prior(&self) -> f64 {
-        self.p_walk * STAY + (1.0 - self.p_walk) * (1.0 - STAY)
+        self.p_walk * self.stay + (1.0 - self.p_walk) * (1.0 - self.stay)
     }
 }
 
@@ -874,6 +878,8 @@ impl PlaneModel for GaitBank {
     }
 
     fn at_sample(&mut self, index: u64, t_s: f64, accel_m_s2: Option<[f64; 2]>) {
+        let dt = (t_s - self.next.0).clamp(0.0, 1.0);
+        self.stay = libm::exp(-dt / SWITCH_TIME_S);
         self.next = (t_s, accel_m_s2);
         self.still.at_sample(index, t_s, accel_m_s2);
         self.walk.at_sample(index, t_s, accel_m_s2);
