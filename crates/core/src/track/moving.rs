@@ -712,6 +712,9 @@ impl PlaneModel for MovingPivot {
 /// The bank's Markov switch between walking and standing: the mean time between switches,
 /// seconds (a person stops or starts walking every few seconds at most; per sample, the
 /// probability of staying is `exp(-dt / SWITCH_TIME_S)`, whatever the sensor's rate).
+/// `vcane eval --split tune`: against 0.98 a sample, standing with pitch only 83.3 to 88.5 %
+/// recall, with acceleration 94.5 to 95.1 %, walking within 0.6 points and 0.03 false features
+/// a sweep; 2 s lost the standing gain, 10 s added walking false features.
 const SWITCH_TIME_S: f64 = 5.0;
 
 /// The walking model predicts unless the still one is at least this much more probable than
