@@ -749,8 +749,8 @@ pub struct GaitBank {
     /// The announced sample's time and acceleration, and the last time fed to `gait`.
     next: (f64, Option<[f64; 2]>),
     gait_t_s: Option<f64>,
-    /// The probability of staying walking (or still) from the last sample to this one.
-    stay: f64,
+    /// The time since the last sample and the probability of staying walking (or still) over it.
+    stay: (f64, f64),
 }
 
 impl GaitBank {
@@ -764,7 +764,7 @@ impl GaitBank {
             gait: GaitDetector::quick(),
             next: (0.0, None),
             gait_t_s: None,
-            stay: 1.0,
+            stay: (0.0, 1.0),
         }
     }
 
@@ -791,7 +791,8 @@ impl GaitBank {
     }
 
     fn prior(&self) -> f64 {
-        self.p_walk * self.stay + (1.0 - self.p_walk) * (1.0 - self.stay)
+        let stay = self.stay.1;
+        self.p_walk * stay + (1.0 - self.p_walk) * (1.0 - stay)
     }
 }
 
@@ -882,7 +883,10 @@ impl PlaneModel for GaitBank {
 
     fn at_sample(&mut self, index: u64, t_s: f64, accel_m_s2: Option<[f64; 2]>) {
         let dt = (t_s - self.next.0).clamp(0.0, 1.0);
-        self.stay = libm::exp(-dt / SWITCH_TIME_S);
+        if dt != self.stay.0 {
+            // Samples mostly come at one rate: one exponential per change of it.
+            self.stay = (dt, libm::exp(-dt / SWITCH_TIME_S));
+        }
         self.next = (t_s, accel_m_s2);
         self.still.at_sample(index, t_s, accel_m_s2);
         self.walk.at_sample(index, t_s, accel_m_s2);
