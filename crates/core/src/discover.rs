@@ -27,6 +27,7 @@
 //! confidence grows; it is announced once. Without pitch, nothing is announced: the points
 //! cannot be placed (see the README for what range-only can do).
 
+pub use crate::bob::{Bob, FloorBob};
 pub use crate::gait::{GaitDetector, WALK_SPEED_M_S};
 use crate::sample::RangeSample;
 use crate::track::{Status, Step};
@@ -243,212 +244,9 @@ impl Default for DiscoverConfig {
     }
 }
 
-/// The wrist's vertical displacement from the optical centre's world-frame vertical
-/// acceleration: a leaky double integrator (a second-order high-pass at `1 / (2 pi tau)`), so
-/// that a walking hand's bob (1.6-2.2 Hz) passes almost unchanged and the accelerometer's bias
-/// gives only a constant offset, which cancels in every height difference.
-///
-/// Two things matter at a camera's 15 Hz (`cargo run --release -p vcane-eval --example
-/// posediag`, the tuning split's walking traces: a height difference over 0.3 s is 1.5 cm rms
-/// off, 3.8 cm without the accelerometer, 4.7 cm with the rectangle rule and the lever counted
-/// twice):
-/// - the acceleration is taken as linear between readings and integrated exactly (the
-///   rectangle rule lags the bob by about a fifth of a cycle at 15 Hz);
-/// - the optical centre also rises and falls as the device pitches about the wrist
-///   (`a sin(theta)`, about 8 cm over a sweep), which the point's `(r + a) sin(theta)` already
-///   counts: the same high-pass of that lever's height is taken off.
-#[derive(Clone, Copy, Debug, PartialEq, Default)]
-pub struct Bob {
-    v_m_s: f64,
-    z_m: f64,
-    /// The lever's height, high-passed once and twice.
-    lever_hp_m: [f64; 2],
-    /// The last reading: time, acceleration, lever height.
-    last: Option<(f64, f64, f64)>,
-}
-
-impl Bob {
-    /// Integrate one reading: the optical centre's vertical acceleration and its height above
-    /// the wrist from the pitch (`a sin(theta)`). Returns the wrist's displacement, metres (up
-    /// positive).
-    pub fn update(&mut self, t_s: f64, accel_up_m_s2: f64, lever_up_m: f64, tau_s: f64) -> f64 {
-        if let Some((t0, a0, l0)) = self.last {
-            let dt = (t_s - t0).clamp(0.0, 0.2);
-            let k = libm::exp(-dt / tau_s);
-            let z = self.z_m + self.v_m_s * dt + (2.0 * a0 + accel_up_m_s2) * dt * dt / 6.0;
-            self.v_m_s = (self.v_m_s + 0.5 * (a0 + accel_up_m_s2) * dt) * k;
-            self.z_m = z * k;
-            // The same high-pass, as two first-order ones: s^2 / (s + 1/tau)^2.
-            let [h1, h2] = self.lever_hp_m;
-            let h1_new = k * (h1 + lever_up_m - l0);
-            self.lever_hp_m = [h1_new, k * (h2 + h1_new - h1)];
-        }
-        self.last = Some((t_s, accel_up_m_s2, lever_up_m));
-        self.z_m - self.lever_hp_m[1]
-    }
-}
-
 /// How flat the sweep's first surface must be to be its floor, metres (a walking hand's bob
 /// of a few centimetres, well below a step).
 const FLOOR_BAND_M: f64 = 0.03;
-
-/// Observations of the bob a [`FloorBob`] keeps.
-const FLOOR_BOB_POINTS: usize = 24;
-/// Step frequencies a [`FloorBob`] tries, Hz: from this ...
-const FLOOR_BOB_F0_HZ: f64 = 1.5;
-/// ... in these steps ...
-const FLOOR_BOB_DF_HZ: f64 = 0.1;
-/// ... this many.
-const FLOOR_BOB_FREQUENCIES: usize = 9;
-
-/// The wrist's bob without an accelerometer, from the floor: while the beam is on the level
-/// reference, each return's height off the reference's level is the bob (a walking hand's
-/// 2-4 cm at the step frequency, which a fixed-pivot view puts into every point). A sinusoid
-/// at the step frequency (the best of 1.5-2.3 Hz) fitted to the last second or so of them
-/// carries the bob on past the floor's end, where a step's height is read, for as long as the
-/// fit is young. It is fitted only when it explains most of the heights' spread, so a still
-/// hand's floor gives none. (`cargo run --release -p vcane-eval --example fitdiag`, fed the
-/// true wrist height of the tuning split's walking traces: 1.6-2.2 cm off 0.15-0.3 s ahead,
-/// against 3.7-4.4 cm of bob in that time; 0.6-1.1 cm against 2.7-3.1 on the gait model.)
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct FloorBob {
-    obs: [(f64, f64); FLOOR_BOB_POINTS],
-    /// The reference they were seen on (its first index).
-    base: u64,
-    n: usize,
-    next: usize,
-    /// The fit: reference time, angular frequency, cosine and sine amplitudes (metres).
-    fit: Option<(f64, f64, f64, f64)>,
-}
-
-impl Default for FloorBob {
-    fn default() -> Self {
-        FloorBob { obs: [(0.0, 0.0); FLOOR_BOB_POINTS], base: 0, n: 0, next: 0, fit: None }
-    }
-}
-
-/// Returns and seconds of floor a fit needs, and how long past its newest observation it is
-/// used.
-const FLOOR_BOB_MIN_POINTS: usize = 8;
-/// The least time between two observations, seconds.
-const FLOOR_BOB_SPACING_S: f64 = 0.05;
-const FLOOR_BOB_SPAN_S: f64 = 0.6;
-const FLOOR_BOB_REACH_S: f64 = 0.6;
-/// The largest bob amplitude believed, metres (beyond, the reference is no floor) ...
-const FLOOR_BOB_MAX_M: f64 = 0.06;
-/// ... the smallest (below, a still hand's noise) ...
-const FLOOR_BOB_MIN_M: f64 = 0.01;
-/// ... and the most of the heights' variance the sinusoid may leave unexplained.
-const FLOOR_BOB_UNEXPLAINED: f64 = 0.5;
-
-impl FloorBob {
-    /// A return on the reference at `t_s`, `off_m` above its level (with the bob as fitted so
-    /// far taken off); refits.
-    pub fn observe(&mut self, t_s: f64, off_m: f64) {
-        let newest = self.obs[(self.next + FLOOR_BOB_POINTS - 1) % FLOOR_BOB_POINTS].0;
-        if self.n > 0 && t_s - newest < FLOOR_BOB_SPACING_S {
-            // A fast sensor's returns, thinned so that the points cover a second or so.
-            return;
-        }
-        let raw = off_m + self.offset_m(t_s);
-        self.obs[self.next] = (t_s, raw);
-        self.next = (self.next + 1) % FLOOR_BOB_POINTS;
-        self.n = (self.n + 1).min(FLOOR_BOB_POINTS);
-        self.fit = self.refit(t_s);
-    }
-
-    /// The bob at `t_s` as a return's height sees it (the wrist's displacement is its negative),
-    /// metres: 0 without a young fit.
-    pub fn offset_m(&self, t_s: f64) -> f64 {
-        match self.fit {
-            Some((t0, w, a, b)) if t_s - t0 <= FLOOR_BOB_REACH_S => {
-                let u = w * (t_s - t0);
-                a * libm::cos(u) + b * libm::sin(u)
-            }
-            _ => 0.0,
-        }
-    }
-
-    /// Forget the observations (the floor ended, or the hand stopped walking).
-    pub fn reset(&mut self) {
-        *self = FloorBob::default();
-    }
-
-    fn refit(&self, t_now: f64) -> Option<(f64, f64, f64, f64)> {
-        let pts = &self.obs[..self.n];
-        let oldest = pts.iter().map(|p| p.0).fold(f64::INFINITY, f64::min);
-        if self.n < FLOOR_BOB_MIN_POINTS || t_now - oldest < FLOOR_BOB_SPAN_S {
-            return None;
-        }
-        let mut best: Option<(f64, f64, f64, f64)> = None;
-        for i in 0..FLOOR_BOB_FREQUENCIES {
-            let w = 2.0 * core::f64::consts::PI * (FLOOR_BOB_F0_HZ + FLOOR_BOB_DF_HZ * i as f64);
-            let Some((c, residual)) = fit_sinusoid(pts, t_now, w) else { continue };
-            if best.is_none_or(|b| residual < b.0) {
-                best = Some((residual, w, c[1], c[2]));
-            }
-        }
-        let (residual, w, a, b) = best?;
-        // A bob, not noise: centimetres, and most of what the floor's heights vary by.
-        let n = pts.len() as f64;
-        let mean = pts.iter().map(|p| p.1).sum::<f64>() / n;
-        let spread = pts.iter().map(|p| (p.1 - mean) * (p.1 - mean)).sum::<f64>();
-        let amplitude = libm::sqrt(a * a + b * b);
-        let clear = residual <= FLOOR_BOB_UNEXPLAINED * spread;
-        ((FLOOR_BOB_MIN_M..=FLOOR_BOB_MAX_M).contains(&amplitude) && clear).then_some((t_now, w, a, b))
-    }
-}
-
-/// Least squares of `c0 + c1 cos(w (t - t0)) + c2 sin(w (t - t0))` to the points: the
-/// coefficients and the sum of squared residuals.
-fn fit_sinusoid(pts: &[(f64, f64)], t0: f64, w: f64) -> Option<([f64; 3], f64)> {
-    let mut a = [[0.0f64; 3]; 3];
-    let mut b = [0.0f64; 3];
-    let basis = |t: f64| {
-        let u = w * (t - t0);
-        [1.0, libm::cos(u), libm::sin(u)]
-    };
-    for &(t, v) in pts {
-        let x = basis(t);
-        for r in 0..3 {
-            for q in 0..3 {
-                a[r][q] += x[r] * x[q];
-            }
-            b[r] += x[r] * v;
-        }
-    }
-    let c = solve3(a, b)?;
-    let residual = pts
-        .iter()
-        .map(|&(t, v)| {
-            let x = basis(t);
-            let e = v - (c[0] * x[0] + c[1] * x[1] + c[2] * x[2]);
-            e * e
-        })
-        .sum();
-    Some((c, residual))
-}
-
-/// `a x = b` for a 3 x 3 system (Cramer's rule), `None` when it is singular.
-fn solve3(a: [[f64; 3]; 3], b: [f64; 3]) -> Option<[f64; 3]> {
-    let det = |m: [[f64; 3]; 3]| {
-        m[0][0] * (m[1][1] * m[2][2] - m[1][2] * m[2][1]) - m[0][1] * (m[1][0] * m[2][2] - m[1][2] * m[2][0])
-            + m[0][2] * (m[1][0] * m[2][1] - m[1][1] * m[2][0])
-    };
-    let d = det(a);
-    if libm::fabs(d) < 1e-12 {
-        return None;
-    }
-    let mut x = [0.0; 3];
-    for (k, xk) in x.iter_mut().enumerate() {
-        let mut m = a;
-        for r in 0..3 {
-            m[r][k] = b[r];
-        }
-        *xk = det(m) / d;
-    }
-    Some(x)
-}
 
 /// A point of the sweep relative to the wrist.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -907,11 +705,7 @@ impl Discoverer {
     /// A return at the reference's level shows the bob (see [`FloorBob`]).
     fn watch_floor_bob(&mut self, p: &Point) {
         if let Some(base) = self.base {
-            if self.floor_bob.base != base.first.index {
-                // Another level: its heights are off the last one's by a step.
-                let fit = self.floor_bob.fit;
-                self.floor_bob = FloorBob { base: base.first.index, fit, ..FloorBob::default() };
-            }
+            self.floor_bob.on_reference(base.first.index);
             let off = p.z_m - base.mean_z_m();
             if libm::fabs(off) < self.cfg.min_step_m {
                 self.floor_bob.observe(p.t_s, off);
@@ -1646,29 +1440,6 @@ mod tests {
     }
 
     #[test]
-    fn the_floor_shows_the_bob_and_carries_it_past_the_floors_end() {
-        let bob = |t: f64| 0.03 * libm::sin(2.0 * core::f64::consts::PI * 1.9 * t + 0.4);
-        let mut f = FloorBob::default();
-        for k in 0..30 {
-            let t = k as f64 / 15.0;
-            f.observe(t, bob(t) - f.offset_m(t));
-        }
-        // 0.1-0.4 s past the last return on the floor.
-        for dt in [0.1, 0.2, 0.3, 0.4] {
-            let t = 29.0 / 15.0 + dt;
-            assert!((f.offset_m(t) - bob(t)).abs() < 0.005, "{dt}: {} against {}", f.offset_m(t), bob(t));
-        }
-        assert_eq!(f.offset_m(29.0 / 15.0 + 0.7), 0.0, "an old fit is not used");
-        // A still hand: a floor's heights scatter by the sensor's noise, and nothing is fitted.
-        let mut f = FloorBob::default();
-        for k in 0..30 {
-            let u = libm::sin(k as f64 * 12.9898) * 43758.5453;
-            f.observe(k as f64 / 15.0, 0.008 * (2.0 * (u - libm::floor(u)) - 1.0));
-        }
-        assert_eq!(f.offset_m(2.0), 0.0);
-    }
-
-    #[test]
     fn a_hidden_edge_lies_between_the_last_floor_and_the_first_beam_past_it() {
         // A camera's coarse sweep (2.5 deg a sample): the floor's last return before a 25 cm
         // drop at 2.2 m falls 10-30 cm short of the edge.
@@ -1677,80 +1448,6 @@ mod tests {
             assert_eq!(told.len(), 1, "{told:?}");
             assert!((told[0].distance_m - x_edge).abs() < 0.12, "edge {x_edge}: {:?}", told[0]);
         }
-    }
-
-    #[test]
-    fn bob_follows_a_walking_wrist_at_a_cameras_rate() {
-        // The wrist bobs 3 cm at 1.9 Hz while the device sweeps +-20 deg at 0.5 Hz; the
-        // accelerometer at the optical centre, 13 cm ahead, sees both. Sampled at 15 Hz.
-        let w_bob = 2.0 * core::f64::consts::PI * 1.9;
-        let w_sweep = 2.0 * core::f64::consts::PI * 0.5;
-        let pitch = |t: f64| -0.5 + 0.35 * libm::sin(w_sweep * t);
-        let wrist = |t: f64| 0.03 * libm::sin(w_bob * t);
-        let accel = |t: f64| {
-            // d2/dt2 of wrist + a sin(theta(t)), by central differences of the exact motion.
-            let h = 1e-4;
-            let y = |t: f64| wrist(t) + OFFSET_M * libm::sin(pitch(t));
-            (y(t + h) - 2.0 * y(t) + y(t - h)) / (h * h)
-        };
-        let mut bob = Bob::default();
-        let (mut err, mut n) = (std::vec::Vec::new(), 0);
-        for k in 0..150 {
-            let t = k as f64 / 15.0;
-            let dz = bob.update(t, accel(t), OFFSET_M * libm::sin(pitch(t)), 0.6);
-            if t > 4.0 {
-                err.push(dz - wrist(t));
-                n += 1;
-            }
-        }
-        let mean = err.iter().sum::<f64>() / n as f64;
-        let rms = libm::sqrt(err.iter().map(|e| (e - mean) * (e - mean)).sum::<f64>() / n as f64);
-        // (The high-pass leads a 1.9 Hz bob by 16 deg: about 6 mm of it.)
-        assert!(rms < 0.008, "rms error {rms} m against a bob of 2.1 cm rms");
-    }
-
-    /// Range along the beam at `pitch` to a ground profile: a polyline of `(x, height)`
-    /// corners (heights relative to the floor under the wrist), or `None` past its end.
-    fn cast(pitch: f64, ground: &[(f64, f64)]) -> Option<f64> {
-        let (ux, uy) = (libm::cos(pitch), libm::sin(pitch));
-        let (sx, sy) = (OFFSET_M * ux, WRIST_M + OFFSET_M * uy);
-        let mut best: Option<f64> = None;
-        for w in ground.windows(2) {
-            let ((x0, y0), (x1, y1)) = (w[0], w[1]);
-            let (ex, ey) = (x1 - x0, y1 - y0);
-            let det = ux * (-ey) - uy * (-ex);
-            if libm::fabs(det) < 1e-12 {
-                continue;
-            }
-            let (bx, by) = (x0 - sx, y0 - sy);
-            let t = (bx * (-ey) - by * (-ex)) / det;
-            let u = (ux * by - uy * bx) / det;
-            if t > 0.0 && (0.0..=1.0).contains(&u) && best.is_none_or(|b| t < b) {
-                best = Some(t);
-            }
-        }
-        best
-    }
-
-    /// A sweep outward from -70 deg, `step_deg` a sample, over a ground profile.
-    fn sweep_ground(ground: &[(f64, f64)], step_deg: f64, dt_s: f64, end_deg: f64) -> Vec<Hazard> {
-        let mut t = tracker();
-        let mut d = Discoverer::new(DiscoverConfig { offset_forward_m: OFFSET_M, ..DiscoverConfig::DEFAULT });
-        let mut out = std::vec::Vec::new();
-        let n = ((end_deg + 70.0) / step_deg) as usize;
-        let mut last = None;
-        for k in 0..=n {
-            let p = (-70.0 + step_deg * k as f64).to_radians();
-            let mut s = RangeSample::new(k as f64 * dt_s, 0.0).with_pitch(p);
-            s.range_m = cast(p, ground);
-            let step = t.push(&s);
-            out.extend(d.push(&s, &step).iter().copied());
-            last = Some((step, s.t_s));
-        }
-        if let Some((step, t_s)) = last {
-            out.extend(d.finish(&step, t_s).iter().copied());
-        }
-        out
     }
 
     #[test]
@@ -1824,6 +1521,50 @@ mod tests {
             told.extend(d.push(&s, &step).iter().copied());
         }
         told
+    }
+
+    /// Range along the beam at `pitch` to a ground profile: a polyline of `(x, height)`
+    /// corners (heights relative to the floor under the wrist), or `None` past its end.
+    fn cast(pitch: f64, ground: &[(f64, f64)]) -> Option<f64> {
+        let (ux, uy) = (libm::cos(pitch), libm::sin(pitch));
+        let (sx, sy) = (OFFSET_M * ux, WRIST_M + OFFSET_M * uy);
+        let mut best: Option<f64> = None;
+        for w in ground.windows(2) {
+            let ((x0, y0), (x1, y1)) = (w[0], w[1]);
+            let (ex, ey) = (x1 - x0, y1 - y0);
+            let det = ux * (-ey) - uy * (-ex);
+            if libm::fabs(det) < 1e-12 {
+                continue;
+            }
+            let (bx, by) = (x0 - sx, y0 - sy);
+            let t = (bx * (-ey) - by * (-ex)) / det;
+            let u = (ux * by - uy * bx) / det;
+            if t > 0.0 && (0.0..=1.0).contains(&u) && best.is_none_or(|b| t < b) {
+                best = Some(t);
+            }
+        }
+        best
+    }
+
+    /// A sweep outward from -70 deg, `step_deg` a sample, over a ground profile.
+    fn sweep_ground(ground: &[(f64, f64)], step_deg: f64, dt_s: f64, end_deg: f64) -> Vec<Hazard> {
+        let mut t = tracker();
+        let mut d = Discoverer::new(DiscoverConfig { offset_forward_m: OFFSET_M, ..DiscoverConfig::DEFAULT });
+        let mut out = std::vec::Vec::new();
+        let n = ((end_deg + 70.0) / step_deg) as usize;
+        let mut last = None;
+        for k in 0..=n {
+            let p = (-70.0 + step_deg * k as f64).to_radians();
+            let mut s = RangeSample::new(k as f64 * dt_s, 0.0).with_pitch(p);
+            s.range_m = cast(p, ground);
+            let step = t.push(&s);
+            out.extend(d.push(&s, &step).iter().copied());
+            last = Some((step, s.t_s));
+        }
+        if let Some((step, t_s)) = last {
+            out.extend(d.finish(&step, t_s).iter().copied());
+        }
+        out
     }
 
     fn sweep_drop(x_edge: f64, depth: f64) -> Vec<Hazard> {

@@ -22,6 +22,7 @@
 #![forbid(unsafe_code)]
 #![warn(missing_docs)]
 
+pub mod bob;
 pub mod cue;
 pub mod discover;
 pub mod exposure;
