@@ -27,7 +27,7 @@
 //! confidence grows; it is announced once. Without pitch, nothing is announced: the points
 //! cannot be placed (see the README for what range-only can do).
 
-pub use crate::bob::{Bob, FloorBob};
+use crate::bob::{Bob, FloorBob};
 pub use crate::gait::{GaitDetector, WALK_SPEED_M_S};
 use crate::sample::RangeSample;
 use crate::track::{Status, Step};
@@ -680,7 +680,8 @@ impl Discoverer {
         out
     }
 
-    /// The wrist's vertical displacement at this sample: the accelerometer's ([`Bob`]), or 0.
+    /// The wrist's vertical displacement at this sample: the accelerometer's ([`Bob`]), or, without
+    /// one, the bob the floor shows ([`FloorBob`]; 0 until it shows one).
     /// Integrated once per sample: [`Discoverer::push`] asks for it unless it was asked for
     /// this sample first.
     pub fn displacement_m(&mut self, s: &RangeSample) -> f64 {

@@ -2,7 +2,7 @@
 //! wrist height (the best case: a floor under the whole sweep, no noise), its prediction
 //! 0.15-0.5 s past the last one against the change of the bob in that time, on the tuning
 //! split's walking sweeps. `cargo run --release -p vcane-eval --example fitdiag [trace|gait]`.
-use vcane_core::discover::FloorBob;
+use vcane_core::bob::FloorBob;
 use vcane_eval::hazards::*;
 use vcane_eval::suite::{HandClass, SensorClass, Split};
 

@@ -2,7 +2,8 @@
 //! split's walking sweeps: the error of a point's height difference over 0.3 s, with the
 //! accelerometer's displacement and without any.
 //! `cargo run --release -p vcane-eval --example posediag [trace|gait|real]`.
-use vcane_core::discover::{Bob, DiscoverConfig};
+use vcane_core::bob::Bob;
+use vcane_core::discover::DiscoverConfig;
 use vcane_eval::hazards::*;
 use vcane_eval::suite::{HandClass, SensorClass, Split};
 

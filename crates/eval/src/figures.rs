@@ -197,7 +197,7 @@ pub fn plane_points(
     use_accel: bool,
 ) -> Vec<Option<(f64, f64)>> {
     let tau = vcane_core::discover::DiscoverConfig::DEFAULT.bob_time_constant_s;
-    let mut bob = vcane_core::discover::Bob::default();
+    let mut bob = vcane_core::bob::Bob::default();
     let mut lever_up_m = 0.0;
     samples
         .iter()
