@@ -3,17 +3,23 @@
 //!
 //! Every return becomes a point in the sweep's vertical plane, relative to the wrist:
 //! `x = (r + a) cos(theta)`, `z = (r + a) sin(theta) + dz` with `r` the range, `a` the sensor's
-//! offset ahead of the wrist, `theta` the pitch and `dz` the device's vertical displacement when
-//! an accelerometer gives it ([`Bob`], a leaky double integrator). The tracker's edges cut the
-//! points into surfaces; each surface keeps the moments of a total-least-squares line fit
-//! (fixed size, so nothing is allocated per sample), its extent and its height.
+//! offset ahead of the wrist, `theta` the pitch and `dz` the wrist's vertical displacement: the
+//! accelerometer's ([`Bob`], a leaky double integrator) or, without one, the bob the floor shows
+//! ([`FloorBob`]). The tracker's edges cut the points into surfaces ([`HazardFinder`]'s tracker
+//! sees each return from a wrist lowered by `dz`, so that a bob does not cut a floor); each
+//! surface keeps the moments of a total-least-squares line fit (fixed size, so nothing is
+//! allocated per sample), its extent and its height.
 //!
 //! A sweep runs outward (the beam rising, reaching farther) or inward. Along it the discoverer
 //! keeps the last *level* surface as its reference and compares each new surface with it:
 //!
 //! - a new level surface higher or lower by at least [`DiscoverConfig::min_step_m`] is a
-//!   `step_up` or `step_down` (its edge is where the reference ends); two or more such steps of
-//!   the same sign with regular rise and short run are `stairs_up` or `stairs_down`;
+//!   `step_up` or `step_down` (its edge is where the reference ends, or, hidden behind a step
+//!   down, halfway to where the first beam past it crossed the reference's height); two or more
+//!   such steps of the same sign with regular rise and short run are `stairs_up` or
+//!   `stairs_down`, and so is a drop whose returns on the way down fell at whole rises (treads
+//!   glimpsed past the edges above them); a level surface that leaves the reference's height
+//!   gradually, with no riser between, is a slope, not a step;
 //!   a level surface within that height of the reference continues it (an edge that the tracker
 //!   found inside one floor is dropped here);
 //! - a steep surface rising more than [`DiscoverConfig::max_step_m`] above the reference is an
