@@ -494,6 +494,10 @@ struct Known {
 const KNOWN: usize = 8;
 /// The shortest tread of a stair, metres.
 const MIN_STAIR_RUN_M: f64 = 0.15;
+/// How many times longer a ramp must be while the user walks without an accelerometer
+/// (`hazdiag tune`: pitch only, the walking traces 38.4 to 40.3 % right and their bare floors
+/// quiet in 75 to 83 %, the gait model unchanged; 1.5 and 3 did no better).
+const WALK_RAMP_EXTENT_GAIN: f64 = 2.0;
 /// Returns between a floor and the bottom of a drop that make it a stair looked down on.
 const DESCENT_POINTS: usize = 2;
 /// How far from a whole number of rises each of them may be (a share of the rise).
@@ -1105,8 +1109,11 @@ impl Discoverer {
     fn ramp(&mut self, base: Surface, s: &Surface, step: &Step, t_s: f64, out: &mut Announcements) {
         let slope = s.slope_rad();
         let a = libm::fabs(slope);
+        // Walking without an accelerometer, the bob tilts a short stretch of floor by degrees.
+        let walking = !self.accel_bob && self.gait.walking();
+        let min_extent = if walking { WALK_RAMP_EXTENT_GAIN } else { 1.0 } * self.cfg.min_ramp_extent_m;
         if s.n < self.cfg.min_level_points
-            || s.extent_x_m() < self.cfg.min_ramp_extent_m
+            || s.extent_x_m() < min_extent
             || a <= self.cfg.level_slope_rad
             || a > self.cfg.max_ramp_slope_rad
             || s.extent_x_m() * libm::tan(a) < self.cfg.min_ramp_rise_m
