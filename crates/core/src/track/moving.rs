@@ -112,6 +112,8 @@ pub struct MovingPivot {
     vel: Velocity,
     /// The start check of a new track (see [`StartCheck`]).
     check: Option<StartCheck>,
+    /// Factor on the unmodelled acceleration's density, set by a bank from its innovations.
+    density_gain: f64,
 }
 
 /// The start check's two more floors move this many sigmas of the vertical speed faster and
@@ -325,6 +327,7 @@ impl MovingPivot {
             carried,
             vel: Velocity::new(&cfg),
             check: None,
+            density_gain: 1.0,
         }
     }
 
@@ -391,7 +394,7 @@ impl MovingPivot {
         };
         p = sandwich(&p, dt, &f);
         // White acceleration along the normal (continuous-time, integrated over dt).
-        let q = density;
+        let q = density * self.density_gain;
         p[(1, 1)] += q * dt * dt * dt / 3.0;
         p[(1, 2)] += q * dt * dt / 2.0;
         p[(2, 1)] += q * dt * dt / 2.0;
@@ -717,6 +720,17 @@ impl PlaneModel for MovingPivot {
 /// a sweep; 2 s lost the standing gain, 10 s added walking false features.
 const SWITCH_TIME_S: f64 = 5.0;
 
+/// Pitch only, the walking model's unmodelled acceleration follows its innovations: their
+/// normalised square averaged over this time, seconds, ...
+const NIS_AVERAGE_S: f64 = 1.0;
+/// ... scales the gait's density, from 1 up to this factor: a bob larger than the density's
+/// (4 cm against the 2-3 cm it was set for) widens the prediction instead of firing features.
+/// `vcane eval --split tune`: walking false features 0.30 and 0.42 a sweep to 0.28 and 0.32 on
+/// the traces and the gait model at half a point of recall, standing unchanged; an average over
+/// 0.5 s did worse on the gait model, a factor of 8 the same. With the accelerometer, whose
+/// density stands for its errors, it cost half a point standing and gained nothing walking.
+const MAX_DENSITY_GAIN: f64 = 4.0;
+
 /// The walking model predicts unless the still one is at least this much more probable than
 /// it, with pitch only (`vcane eval --split tune`: the tighter still model, chosen at even odds,
 /// fires on every bob it has not yet been outvoted on; chosen at 0.8 it keeps 86 % recall on a
@@ -749,8 +763,12 @@ pub struct GaitBank {
     /// The announced sample's time and acceleration, and the last time fed to `gait`.
     next: (f64, Option<[f64; 2]>),
     gait_t_s: Option<f64>,
-    /// The time since the last sample and the probability of staying walking (or still) over it.
-    stay: (f64, f64),
+    /// The time since the last sample, the probability of staying walking (or still) over it,
+    /// and the gain of the innovations' average over it.
+    stay: (f64, f64, f64),
+    /// The walking model's normalised innovation squared, averaged over about a second (pitch
+    /// only: see [`MAX_DENSITY_GAIN`]).
+    walk_nis: f64,
 }
 
 impl GaitBank {
@@ -764,7 +782,8 @@ impl GaitBank {
             gait: GaitDetector::quick(),
             next: (0.0, None),
             gait_t_s: None,
-            stay: (0.0, 1.0),
+            stay: (0.0, 1.0, 0.0),
+            walk_nis: 1.0,
         }
     }
 
@@ -847,6 +866,11 @@ impl PlaneModel for GaitBank {
     fn correct(&mut self, z_m: f64, r_m2: f64) -> f64 {
         let prior = self.prior();
         let Some((a, b)) = self.pending.take() else { return z_m };
+        if let Some(b) = b.filter(|_| self.walk.cfg.motion == Motion::Gait) {
+            let e = z_m - b.range_m;
+            self.walk_nis += self.stay.2 * (e * e / (b.variance_m2 + r_m2) - self.walk_nis);
+            self.walk.density_gain = self.walk_nis.clamp(1.0, MAX_DENSITY_GAIN);
+        }
         if let (Some(a), Some(b)) = (a, b) {
             // Bayes' rule in odds: p = 1 / (1 + (1 - prior) / prior * l_still / l_walk).
             let (ss, sw) = (a.variance_m2 + r_m2, b.variance_m2 + r_m2);
@@ -884,8 +908,8 @@ impl PlaneModel for GaitBank {
     fn at_sample(&mut self, index: u64, t_s: f64, accel_m_s2: Option<[f64; 2]>) {
         let dt = (t_s - self.next.0).clamp(0.0, 1.0);
         if dt != self.stay.0 {
-            // Samples mostly come at one rate: one exponential per change of it.
-            self.stay = (dt, libm::exp(-dt / SWITCH_TIME_S));
+            // Samples mostly come at one rate: two exponentials per change of it.
+            self.stay = (dt, libm::exp(-dt / SWITCH_TIME_S), 1.0 - libm::exp(-dt / NIS_AVERAGE_S));
         }
         self.next = (t_s, accel_m_s2);
         self.still.at_sample(index, t_s, accel_m_s2);
