@@ -723,12 +723,16 @@ const SWITCH_TIME_S: f64 = 5.0;
 /// Pitch only, the walking model's unmodelled acceleration follows its innovations: their
 /// normalised square averaged over this time, seconds, ...
 const NIS_AVERAGE_S: f64 = 1.0;
-/// ... scales the gait's density, from 1 up to this factor: a bob larger than the density's
-/// (4 cm against the 2-3 cm it was set for) widens the prediction instead of firing features.
-/// `vcane eval --split tune`: walking false features 0.30 and 0.42 a sweep to 0.28 and 0.32 on
-/// the traces and the gait model at half a point of recall, standing unchanged; an average over
-/// 0.5 s did worse on the gait model, a factor of 8 the same. With the accelerometer, whose
-/// density stands for its errors, it cost half a point standing and gained nothing walking.
+/// ... scales the gait's density, down to this factor ...
+const MIN_DENSITY_GAIN: f64 = 0.5;
+/// ... and up to this one: a bob larger than the density's (4 cm against the 2-3 cm it was set
+/// for) widens the prediction instead of firing features, a smaller one tightens it.
+/// `vcane eval --split tune`: from 1 to 4, walking false features 0.30 and 0.42 a sweep to 0.28
+/// and 0.32 on the traces and the gait model at half a point of recall, standing unchanged; from
+/// 0.5, 1.3 and 1.1 points of that recall back at 0.29 and 0.32, standing 1 point lost and the
+/// paper's conditions 0.9 gained (0.3 the same, a little more false). An average over 0.5 s did
+/// worse on the gait model, a factor of 8 the same. With the accelerometer, whose density
+/// stands for its errors, it cost half a point standing and gained nothing walking.
 const MAX_DENSITY_GAIN: f64 = 4.0;
 
 /// The walking model predicts unless the still one is at least this much more probable than
@@ -869,7 +873,7 @@ impl PlaneModel for GaitBank {
         if let Some(b) = b.filter(|_| self.walk.cfg.motion == Motion::Gait) {
             let e = z_m - b.range_m;
             self.walk_nis += self.stay.2 * (e * e / (b.variance_m2 + r_m2) - self.walk_nis);
-            self.walk.density_gain = self.walk_nis.clamp(1.0, MAX_DENSITY_GAIN);
+            self.walk.density_gain = self.walk_nis.clamp(MIN_DENSITY_GAIN, MAX_DENSITY_GAIN);
         }
         if let (Some(a), Some(b)) = (a, b) {
             // Bayes' rule in odds: p = 1 / (1 + (1 - prior) / prior * l_still / l_walk).
