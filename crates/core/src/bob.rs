@@ -10,7 +10,7 @@
 /// Two things matter at a camera's 15 Hz (`cargo run --release -p vcane-eval --example
 /// posediag`, the tuning split's walking traces: a height difference over 0.3 s is 1.5 cm rms
 /// off, 3.8 cm without the accelerometer, 4.7 cm with the rectangle rule and the lever counted
-/// twice):
+/// twice, from a diagnostic whose old integrator is not kept):
 /// - the acceleration is taken as linear between readings and integrated exactly (the
 ///   rectangle rule lags the bob by about a fifth of a cycle at 15 Hz);
 /// - the optical centre also rises and falls as the device pitches about the wrist

@@ -1277,16 +1277,8 @@ pub struct HazardFinder {
 impl HazardFinder {
     /// A finder for a sensor with this noise, `cfg.offset_forward_m` ahead of the wrist.
     pub fn new(cfg: DiscoverConfig, noise: crate::track::ObservationNoise) -> Self {
-        Self::with_model(cfg, noise, crate::track::tuned::ModelKind::KnownAngle)
-    }
-
-    /// A finder whose segmentation runs this model.
-    pub fn with_model(
-        cfg: DiscoverConfig,
-        noise: crate::track::ObservationNoise,
-        model: crate::track::tuned::ModelKind,
-    ) -> Self {
         use crate::track::tuned;
+        let model = tuned::ModelKind::KnownAngle;
         let tracker = tuned::tracker(&tuned::Settings {
             model,
             rule: crate::track::DecisionRule::Confirm,

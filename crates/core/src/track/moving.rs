@@ -767,12 +767,22 @@ pub struct GaitBank {
     /// The announced sample's time and acceleration, and the last time fed to `gait`.
     next: (f64, Option<[f64; 2]>),
     gait_t_s: Option<f64>,
-    /// The time since the last sample, the probability of staying walking (or still) over it,
-    /// and the gain of the innovations' average over it.
-    stay: (f64, f64, f64),
+    /// The gains for the time since the last sample.
+    step: StepGains,
     /// The walking model's normalised innovation squared, averaged over about a second (pitch
     /// only: see [`MAX_DENSITY_GAIN`]).
     walk_nis: f64,
+}
+
+/// What the time since the last sample makes of the bank's two time constants.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct StepGains {
+    /// That time, seconds.
+    dt_s: f64,
+    /// The probability of staying walking (or still) over it ([`SWITCH_TIME_S`]).
+    stay: f64,
+    /// The gain of the innovations' average over it ([`NIS_AVERAGE_S`]).
+    nis_gain: f64,
 }
 
 impl GaitBank {
@@ -786,7 +796,7 @@ impl GaitBank {
             gait: GaitDetector::quick(),
             next: (0.0, None),
             gait_t_s: None,
-            stay: (0.0, 1.0, 0.0),
+            step: StepGains { dt_s: 0.0, stay: 1.0, nis_gain: 0.0 },
             walk_nis: 1.0,
         }
     }
@@ -814,7 +824,7 @@ impl GaitBank {
     }
 
     fn prior(&self) -> f64 {
-        let stay = self.stay.1;
+        let stay = self.step.stay;
         self.p_walk * stay + (1.0 - self.p_walk) * (1.0 - stay)
     }
 }
@@ -872,7 +882,7 @@ impl PlaneModel for GaitBank {
         let Some((a, b)) = self.pending.take() else { return z_m };
         if let Some(b) = b.filter(|_| self.walk.cfg.motion == Motion::Gait) {
             let e = z_m - b.range_m;
-            self.walk_nis += self.stay.2 * (e * e / (b.variance_m2 + r_m2) - self.walk_nis);
+            self.walk_nis += self.step.nis_gain * (e * e / (b.variance_m2 + r_m2) - self.walk_nis);
             self.walk.density_gain = self.walk_nis.clamp(MIN_DENSITY_GAIN, MAX_DENSITY_GAIN);
         }
         if let (Some(a), Some(b)) = (a, b) {
@@ -911,9 +921,13 @@ impl PlaneModel for GaitBank {
 
     fn at_sample(&mut self, index: u64, t_s: f64, accel_m_s2: Option<[f64; 2]>) {
         let dt = (t_s - self.next.0).clamp(0.0, 1.0);
-        if dt != self.stay.0 {
+        if dt != self.step.dt_s {
             // Samples mostly come at one rate: two exponentials per change of it.
-            self.stay = (dt, libm::exp(-dt / SWITCH_TIME_S), 1.0 - libm::exp(-dt / NIS_AVERAGE_S));
+            self.step = StepGains {
+                dt_s: dt,
+                stay: libm::exp(-dt / SWITCH_TIME_S),
+                nis_gain: 1.0 - libm::exp(-dt / NIS_AVERAGE_S),
+            };
         }
         self.next = (t_s, accel_m_s2);
         self.still.at_sample(index, t_s, accel_m_s2);
