@@ -432,22 +432,34 @@ impl Descent {
     }
 
     /// The number of steps of a drop of `drop_m` below `base` when returns were met between
-    /// at whole rises: the fewest steps (two or more, each of a step's height) that put every
-    /// such return near a tread. `None` when there were too few or none fits.
+    /// at whole rises: of the counts whose rise a stair can have, the one that puts the
+    /// returns nearest whole rises (each within the tolerance; the fewer steps on a tie).
+    /// `None` when there were too few returns or no count fits.
     fn steps(&self, base: &Surface, drop_m: f64, cfg: &DiscoverConfig) -> Option<u32> {
         if self.base != base.first.index {
             return None;
         }
         let between = &self.depths_m[..self.n];
         let between = || between.iter().copied().filter(|&d| d < drop_m - 0.5 * cfg.min_step_m);
-        if between().count() < DESCENT_POINTS {
+        let n = between().count();
+        if n < DESCENT_POINTS {
             return None;
         }
-        (2..=MAX_DESCENT_STEPS).find(|&k| {
+        // One return alone fits some whole number of rises easily: it must fit closely.
+        let tolerance = if n == 1 { LONE_DESCENT_TOLERANCE } else { DESCENT_TOLERANCE };
+        let misfit = |k: u32| {
             let rise = drop_m / k as f64;
-            let whole = |d: f64| libm::fabs(d / rise - libm::round(d / rise)) <= DESCENT_TOLERANCE;
-            (cfg.min_step_m..=cfg.max_step_m).contains(&rise) && between().all(whole)
-        })
+            let off = |d: f64| libm::fabs(d / rise - libm::round(d / rise));
+            let worst = between().map(off).fold(0.0, f64::max);
+            (STAIR_RISE_M.contains(&rise) && worst <= tolerance).then_some(worst)
+        };
+        (2..=MAX_DESCENT_STEPS)
+            .filter_map(|k| misfit(k).map(|m| (k, m)))
+            .fold(None, |best: Option<(u32, f64)>, (k, m)| match best {
+                Some((_, b)) if b <= m => best,
+                _ => Some((k, m)),
+            })
+            .map(|(k, _)| k)
     }
 }
 
@@ -499,9 +511,14 @@ const MIN_STAIR_RUN_M: f64 = 0.15;
 /// quiet in 75 to 83 %, the gait model unchanged; 1.5 and 3 did no better).
 const WALK_RAMP_EXTENT_GAIN: f64 = 2.0;
 /// Returns between a floor and the bottom of a drop that make it a stair looked down on.
-const DESCENT_POINTS: usize = 2;
+const DESCENT_POINTS: usize = 1;
 /// How far from a whole number of rises each of them may be (a share of the rise).
 const DESCENT_TOLERANCE: f64 = 0.3;
+/// The same for a lone return.
+const LONE_DESCENT_TOLERANCE: f64 = 0.15;
+/// The rises a stair looked down on may have, metres (built stairs rise 10-22 cm; a lower
+/// "rise" is a step's drop split by a stray return).
+const STAIR_RISE_M: core::ops::RangeInclusive<f64> = 0.10..=0.22;
 /// The most steps a stair looked down on is counted to.
 const MAX_DESCENT_STEPS: u32 = 8;
 /// Consecutive points off the reference's level that split a segment.
@@ -537,6 +554,13 @@ impl Announcements {
     fn push(&mut self, h: Hazard) {
         if let Some(slot) = self.items.iter_mut().find(|s| s.is_none()) {
             *slot = Some(h);
+        }
+    }
+
+    /// Give the hazard `id` told here its step count.
+    fn set_steps(&mut self, id: u32, steps: u32) {
+        for h in self.items.iter_mut().flatten().filter(|h| h.id == id) {
+            h.steps = Some(steps);
         }
     }
 
@@ -1090,12 +1114,36 @@ impl Discoverer {
         // Looking down a stair: treads glimpsed on the way down, at whole rises below the floor.
         let treads =
             if outward && height < 0.0 { self.descent.steps(&base, -height, &self.cfg) } else { None };
+        if let (Some(k), Some(m)) = (treads, self.last_step) {
+            // The step down told one tread before was the stair's first: the treads below it
+            // were glimpsed at its rise.
+            let run = libm::fabs(edge - m.edge_x_m);
+            let rise = height / k as f64;
+            let similar = libm::fabs(rise - m.rise_m) <= self.cfg.stair_rise_tolerance * libm::fabs(m.rise_m);
+            if m.rise_m < 0.0 && similar && (MIN_STAIR_RUN_M..=self.cfg.max_stair_run_m).contains(&run) {
+                let steps = m.steps + k;
+                let run_sum = m.run_sum_m + run;
+                self.refine(
+                    m.hazard,
+                    HazardClass::StairsDown,
+                    Some(steps),
+                    Some(run_sum / m.steps as f64),
+                    step,
+                    t_s,
+                    out,
+                );
+                self.last_step = None;
+                return;
+            }
+        }
         if let Some(k) = treads {
             let k = k as f64;
             let slot =
                 self.announce(HazardClass::StairsDown, edge, Some(height / k), None, step, t_s, margin, out);
             if let Some(kn) = slot.and_then(|k| self.known[k].as_mut()) {
                 kn.hazard.steps = Some(k as u32);
+                // As told, too (not only once refined).
+                out.set_steps(kn.hazard.id, k as u32);
             }
             self.last_step = None;
             return;
@@ -1474,6 +1522,35 @@ mod tests {
         // A drop-off as deep, nothing between: one step down.
         let told = sweep_ground(&[(0.0, 0.0), (1.6, 0.0), (1.6, -0.6), (8.0, -0.6)], 0.3, 0.01, -15.0);
         assert_eq!(told.iter().map(|h| h.class).collect::<std::vec::Vec<_>>(), [HazardClass::StepDown]);
+    }
+
+    #[test]
+    fn a_stair_looked_down_on_is_counted_from_the_few_treads_a_coarse_sweep_glimpses() {
+        // The same stair, swept 1-3 deg a sample from a little farther or nearer: the treads
+        // glimpsed (one or a few returns) fix its rise and count, not merely some whole number
+        // of rises (20 and 30 cm "rises" fitted too).
+        for step_deg in [1.0, 1.5, 2.0, 2.5, 3.0] {
+            for shift_m in [0.0, 0.03, 0.06, 0.09] {
+                let mut ground = std::vec![(0.0, 0.0), (1.6 + shift_m, 0.0)];
+                for i in 1..=4 {
+                    let x = 1.6 + shift_m + 0.32 * (i - 1) as f64;
+                    ground.push((x, -0.15 * i as f64));
+                    ground.push((x + 0.32, -0.15 * i as f64));
+                }
+                ground.push((8.0, -0.6));
+                let told = sweep_ground(&ground, step_deg, 0.0625, -15.0);
+                if step_deg == 3.0 && shift_m == 0.09 {
+                    // Every tread hidden: one deep step, as the truth would say too.
+                    assert_eq!(told[0].class, HazardClass::StepDown, "{told:?}");
+                    continue;
+                }
+                let h = told[0];
+                let case = (step_deg, shift_m, told);
+                assert_eq!(h.class, HazardClass::StairsDown, "{case:?}");
+                assert!((h.height_m.unwrap() + 0.15).abs() < 0.01, "{case:?}");
+                assert_eq!(h.steps, Some(4), "{case:?}");
+            }
+        }
     }
 
     #[test]

@@ -1,6 +1,6 @@
 //! Where a moving-pivot tracker's false features fall, on the tuning split only:
 //! `cargo run --release -p vcane-eval --example false_alarms` (`HAND=gait` for the parametric
-//! gait model instead of the real traces, `HAND=real` for the standing hand, `DET=pg` for pitch only, `MISSES=1` to list the missed
+//! gait model instead of the real traces, `HAND=real` for the standing hand, `DET=pg` for pitch only, `DET=ro` for range only, `MISSES=1` to list the missed
 //! hazards instead, `DUMP=1` for the samples around each false feature or miss). One line per
 //! false feature (trace, sensor, scene, seed, sample, whether it came before the sweep's first
 //! true transition, the true range and incidence there, the feature), then the counts: how many
@@ -20,6 +20,7 @@ fn main() {
     };
     let model = match std::env::var("DET").as_deref() {
         Ok("pg") => tuned::ModelKind::PitchGait,
+        Ok("ro") => tuned::ModelKind::RangeOnly,
         _ => tuned::ModelKind::PitchAccel,
     };
     let misses = std::env::var("MISSES").is_ok();
@@ -28,6 +29,7 @@ fn main() {
     let sensors = [SensorClass::Camera15, SensorClass::Camera30, SensorClass::Lidar100];
     let (mut runs, mut false_alarms, mut first, mut far, mut cusum) = (0u32, 0u32, 0u32, 0u32, 0u32);
     let mut walk_share = (0usize, 0usize);
+    let mut gait_share = (0usize, 0usize);
     let mut per_sensor: std::collections::BTreeMap<String, (usize, usize)> = Default::default();
     for run in suite(hand, Split::Tune, &[20.0, 45.0], &sensors, 2) {
         let sensor = run.sensor;
@@ -44,10 +46,14 @@ fn main() {
             pitch_sigma_rad: tuned::PITCH_SIGMA_RAD,
         });
         let mut p_walk = Vec::new();
+        let mut seen = 0usize;
         let steps: Vec<_> = samples
             .iter()
             .map(|s| {
                 let st = tracker.push(s);
+                if let vcane_core::track::AnyModel::GaitBank(b) = tracker.model() {
+                    seen += b.gait_seen() as usize;
+                }
                 p_walk.push(match tracker.model() {
                     vcane_core::track::AnyModel::GaitBank(b) => b.p_walk(),
                     _ => 0.0,
@@ -61,6 +67,8 @@ fn main() {
         let e = per_sensor.entry(format!("{sensor:?}")).or_insert((0usize, 0usize));
         e.0 += p_walk.iter().filter(|&&p| p > 0.4).count();
         e.1 += p_walk.len();
+        gait_share.0 += seen;
+        gait_share.1 += p_walk.len();
         let sc = score(&p.transitions, &feats, sensor.rate_hz(), samples.len());
         runs += 1;
         let trace = drawn.trace.as_deref().unwrap_or("-");
@@ -140,6 +148,10 @@ fn main() {
     println!(
         "the walking model decides at {:.1} % of samples",
         100.0 * walk_share.0 as f64 / walk_share.1.max(1) as f64
+    );
+    println!(
+        "the gait detector sees a walk at {:.1} % of samples",
+        100.0 * gait_share.0 as f64 / gait_share.1.max(1) as f64
     );
     for (k, (w, n)) in per_sensor {
         println!("  {k}: {:.1} %", 100.0 * w as f64 / n.max(1) as f64);

@@ -823,6 +823,11 @@ impl GaitBank {
         self.p_walk
     }
 
+    /// Whether the gait detector sees a walk in the hand's motion.
+    pub fn gait_seen(&self) -> bool {
+        self.gait.walking()
+    }
+
     fn prior(&self) -> f64 {
         let stay = self.step.stay;
         self.p_walk * stay + (1.0 - self.p_walk) * (1.0 - stay)
