@@ -480,6 +480,13 @@ impl Face {
         self.top.z_m - base.mean_z_m()
     }
 
+    /// Whether a return beyond the face shows its top: lower than its top by a step (the beam
+    /// came down behind it), or farther by [`FACE_TOP_GAP_M`] (on its top, or past it; on a
+    /// wall the beam stays on the face).
+    fn topped_by(&self, p: &Point, min_step_m: f64) -> bool {
+        p.z_m < self.top.z_m - min_step_m || p.x_m > self.top.x_m + FACE_TOP_GAP_M
+    }
+
     /// The face's fit with the current segment `s`.
     fn fit(&self, s: &Surface) -> Surface {
         match self.closed {
@@ -516,6 +523,8 @@ const DESCENT_POINTS: usize = 1;
 const DESCENT_TOLERANCE: f64 = 0.3;
 /// The same for a lone return.
 const LONE_DESCENT_TOLERANCE: f64 = 0.15;
+/// How much farther than a tall face's top a return beyond it must be to show the top, metres.
+const FACE_TOP_GAP_M: f64 = 0.1;
 /// The rises a stair looked down on may have, metres (built stairs rise 10-22 cm; a lower
 /// "rise" is a step's drop split by a stray return).
 const STAIR_RISE_M: core::ops::RangeInclusive<f64> = 0.10..=0.22;
@@ -828,6 +837,13 @@ impl Discoverer {
     /// End of a sweep: a face still rising is a wall; the next sweep starts afresh.
     fn end_sweep(&mut self, step: &Step, t_s: f64, out: &mut Announcements) {
         self.close_segment(step, t_s, out);
+        if let (Some(base), Some(face), Some(held)) = (self.base, self.face, self.held) {
+            // The sweep ended on a return that broke away from a tall face past its top.
+            let rise = face.rise_m(&base);
+            if self.outward() && rise > self.cfg.max_step_m && face.topped_by(&held, self.cfg.min_step_m) {
+                self.face_top_seen(base, rise, step, t_s, out);
+            }
+        }
         if let (Some(base), Some(face)) = (self.base, self.face) {
             let rise = face.rise_m(&base);
             if face.told.is_none() && self.outward() && rise >= self.cfg.min_step_m {
@@ -945,10 +961,10 @@ impl Discoverer {
             }
             return;
         }
-        // A face whose top is now in view: the beam jumped back down behind it.
+        // A face whose top is now in view: the beam jumped back down behind it, or past it.
         if let Some(face) = self.face {
             let rise = face.rise_m(&base);
-            if outward && rise > self.cfg.max_step_m && s.first.z_m < face.top.z_m - self.cfg.min_step_m {
+            if outward && rise > self.cfg.max_step_m && face.topped_by(&s.first, self.cfg.min_step_m) {
                 self.face_top_seen(base, rise, step, t_s, out);
                 return;
             }
@@ -1551,6 +1567,20 @@ mod tests {
                 assert_eq!(h.steps, Some(4), "{case:?}");
             }
         }
+    }
+
+    #[test]
+    fn a_tall_face_whose_top_one_last_return_shows_is_an_obstacle() {
+        // A 38 cm box at 1.7 m, a camera's coarse sweep (2.5 deg a sample) that ends with one
+        // return on its top; the same sweep of a wall stays on the face.
+        let final_class = |ground: &[(f64, f64)]| {
+            let told = sweep_ground(ground, 2.5, 0.0625, -17.0);
+            told.iter().rev().find(|h| h.id == told[0].id).map(|h| h.class)
+        };
+        let boxed = [(0.0, 0.0), (1.7, 0.0), (1.7, 0.38), (2.0, 0.38), (2.0, 0.0), (8.0, 0.0)];
+        assert_eq!(final_class(&boxed), Some(HazardClass::Obstacle));
+        let wall = [(0.0, 0.0), (1.7, 0.0), (1.7, 2.5)];
+        assert_eq!(final_class(&wall), Some(HazardClass::Wall));
     }
 
     #[test]
