@@ -415,7 +415,8 @@ struct StepMark {
 struct Descent {
     /// The reference's first index.
     base: u64,
-    depths_m: [f64; 8],
+    /// Each return's depth below the reference and how far out it was, metres.
+    depths_m: [(f64, f64); 8],
     n: usize,
 }
 
@@ -426,7 +427,7 @@ impl Descent {
         }
         let depth = base.mean_z_m() - p.z_m;
         if depth >= min_step_m && self.n < self.depths_m.len() {
-            self.depths_m[self.n] = depth;
+            self.depths_m[self.n] = (depth, p.x_m);
             self.n += 1;
         }
     }
@@ -439,8 +440,14 @@ impl Descent {
         if self.base != base.first.index {
             return None;
         }
+        // Returns past the reference's far end only: one amid the floor is a stray, not a tread.
         let between = &self.depths_m[..self.n];
-        let between = || between.iter().copied().filter(|&d| d < drop_m - 0.5 * cfg.min_step_m);
+        let between = || {
+            between
+                .iter()
+                .filter(|&&(d, x)| x > base.x_max && d < drop_m - 0.5 * cfg.min_step_m)
+                .map(|&(d, _)| d)
+        };
         let n = between().count();
         if n < DESCENT_POINTS {
             return None;

@@ -111,6 +111,19 @@ fn main() {
                 .collect();
             rows.sort();
             println!("   wrong: {}", rows.join(" "));
+            // The first hazard's truth against the class its first announcement ended with.
+            let mut firsts: std::collections::BTreeMap<String, usize> = Default::default();
+            for m in mine.iter().filter(|m| !m.final_right()) {
+                let truth = m.first_truth().map_or("floor", |h| h.hazard.class.name());
+                let told = match m.told.first() {
+                    Some(t) if t.matched != Some(0) && m.first_truth().is_some() => "other",
+                    Some(_) => m.first_final().map_or("nothing", |c| c.name()),
+                    None => "nothing",
+                };
+                *firsts.entry(format!("{truth}->{told}")).or_default() += 1;
+            }
+            let firsts: Vec<String> = firsts.iter().map(|(k, n)| format!("{k}:{n}")).collect();
+            println!("   first wrong: {}", firsts.join(" "));
             let mut per: std::collections::BTreeMap<&str, Vec<f64>> = Default::default();
             for m in &mine {
                 if let (Some(l), Some(h)) = (m.latency_s(), m.first_truth()) {
