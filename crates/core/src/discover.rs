@@ -1343,6 +1343,8 @@ pub struct HazardFinder {
     tracker: crate::track::Tracker<crate::track::AnyModel>,
     discoverer: Discoverer,
     last: Option<(Step, f64)>,
+    /// The pitch's lag behind the range (its prior: a walking hand never teaches it).
+    lag: crate::track::lag::LagEstimate,
 }
 
 impl HazardFinder {
@@ -1365,7 +1367,7 @@ impl HazardFinder {
         // of first hazards right and 4 of quiet floors on the walking traces with pitch, the
         // learned lag 1-3 points of first hazards right standing and on the gait model).
         .for_surfaces();
-        HazardFinder { tracker, discoverer: Discoverer::new(cfg), last: None }
+        HazardFinder { tracker, discoverer: Discoverer::new(cfg), last: None, lag: Default::default() }
     }
 
     /// Feed one sample; returns the hazards told here.
@@ -1373,10 +1375,15 @@ impl HazardFinder {
         if s.pitch_rad.is_none() {
             return Announcements::default();
         }
+        // The points at the beam's angle at the range's time, the pitch read a few milliseconds
+        // before advanced by its lag's prior (`hazdiag tune`: pitch only, the walking traces 41.5
+        // to 48.4 % right, the gait model with acceleration 74.2 to 76.1; standing half a point
+        // less). The segmentation keeps the pitch as read: advanced there too, it did worse.
+        let advanced = &RangeSample { pitch_rad: self.lag.advance(s.t_s, s.pitch_rad).1, ..*s };
         let dz = self.discoverer.displacement_m(s);
         let step = self.tracker.push(&steady_wrist(s, dz, self.discoverer.cfg.offset_forward_m));
         self.last = Some((step, s.t_s));
-        self.discoverer.push(s, &step)
+        self.discoverer.push(advanced, &step)
     }
 
     /// The wrist's vertical displacement used for the last sample, metres (diagnostics).

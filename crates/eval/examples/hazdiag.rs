@@ -115,12 +115,19 @@ fn main() {
             let mut firsts: std::collections::BTreeMap<String, usize> = Default::default();
             for m in mine.iter().filter(|m| !m.final_right()) {
                 let truth = m.first_truth().map_or("floor", |h| h.hazard.class.name());
-                let told = match m.told.first() {
-                    Some(t) if t.matched != Some(0) && m.first_truth().is_some() => "other",
-                    Some(_) => m.first_final().map_or("nothing", |c| c.name()),
-                    None => "nothing",
-                };
-                *firsts.entry(format!("{truth}->{told}")).or_default() += 1;
+                let told =
+                    match m.told.first() {
+                        Some(t) if t.matched != Some(0) && m.first_truth().is_some() => {
+                            if t.matched.is_some() { "later" } else { t.class.name() }
+                        }
+                        Some(_) => m.first_final().map_or("nothing", |c| c.name()),
+                        None => "nothing",
+                    };
+                let phantom =
+                    m.told.first().is_some_and(|t| t.matched.is_none()) && m.first_truth().is_some();
+                let key =
+                    if phantom { format!("{truth}->phantom:{told}") } else { format!("{truth}->{told}") };
+                *firsts.entry(key).or_default() += 1;
             }
             let firsts: Vec<String> = firsts.iter().map(|(k, n)| format!("{k}:{n}")).collect();
             println!("   first wrong: {}", firsts.join(" "));
