@@ -30,6 +30,7 @@ fn main() {
     let (mut runs, mut false_alarms, mut first, mut far, mut cusum) = (0u32, 0u32, 0u32, 0u32, 0u32);
     let mut walk_share = (0usize, 0usize);
     let mut gait_share = (0usize, 0usize);
+    let mut by_time = [(0usize, 0usize); 6];
     let mut per_sensor: std::collections::BTreeMap<String, (usize, usize)> = Default::default();
     for run in suite(hand, Split::Tune, &[20.0, 45.0], &sensors, 2) {
         let sensor = run.sensor;
@@ -68,6 +69,11 @@ fn main() {
         e.0 += p_walk.iter().filter(|&&p| p > 0.4).count();
         e.1 += p_walk.len();
         gait_share.0 += seen;
+        for (s, &pw) in samples.iter().zip(&p_walk) {
+            let b = (s.t_s / 0.5).min(5.0) as usize;
+            by_time[b].0 += (pw > 0.4) as usize;
+            by_time[b].1 += 1;
+        }
         gait_share.1 += p_walk.len();
         let sc = score(&p.transitions, &feats, sensor.rate_hz(), samples.len());
         runs += 1;
@@ -153,6 +159,9 @@ fn main() {
         "the gait detector sees a walk at {:.1} % of samples",
         100.0 * gait_share.0 as f64 / gait_share.1.max(1) as f64
     );
+    let shares: Vec<String> =
+        by_time.iter().map(|(w, n)| format!("{:.0} %", 100.0 * *w as f64 / (*n).max(1) as f64)).collect();
+    println!("  by half-second since the sweep's start: {}", shares.join(", "));
     for (k, (w, n)) in per_sensor {
         println!("  {k}: {:.1} %", 100.0 * w as f64 / n.max(1) as f64);
     }
