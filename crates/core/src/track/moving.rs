@@ -748,6 +748,15 @@ const WALK_DECIDES_GAIT: f64 = 0.2;
 /// doubled the walking traces' false features).
 const WALK_DECIDES_ACCEL: f64 = 0.4;
 
+/// Most evidence one sample gives for either model, nats (its log-likelihood ratio is clipped
+/// to this): a crease's one or two outlying samples, which the looser walking model explains
+/// better, no longer hand it the decision on a still hand, while a walk's bob, sustained over
+/// many samples, still does. `vcane eval --split tune`, pitch only: standing 87.6 to 91.9 %
+/// recall, the paper's conditions 90.3 to 93.5 %, walking 83.2 / 85.1 to 84.6 / 84.5 % at 0.29 /
+/// 0.32 to 0.28 / 0.24 false features a sweep; with acceleration within half a point (1 and 0.25
+/// gained less standing, 2 nothing).
+const MAX_EVIDENCE_NATS: f64 = 0.5;
+
 /// The probability that the hand walks, at least, once a gait shows in its motion.
 const WALKING_SEEN: f64 = 0.99;
 
@@ -895,7 +904,8 @@ impl PlaneModel for GaitBank {
             let (ss, sw) = (a.variance_m2 + r_m2, b.variance_m2 + r_m2);
             let (es, ew) = (z_m - a.range_m, z_m - b.range_m);
             // ln(l_still / l_walk), one logarithm for the two.
-            let log_ratio = -0.5 * (es * es / ss - ew * ew / sw + libm::log(ss / sw));
+            let log_ratio = (-0.5 * (es * es / ss - ew * ew / sw + libm::log(ss / sw)))
+                .clamp(-MAX_EVIDENCE_NATS, MAX_EVIDENCE_NATS);
             let odds_still = (1.0 - prior) / prior * libm::exp(log_ratio.min(700.0));
             // Keep both hypotheses alive: a probability never quite reaches 0 or 1.
             self.p_walk = (1.0 / (1.0 + odds_still)).clamp(0.01, 0.99);
