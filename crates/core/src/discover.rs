@@ -626,6 +626,8 @@ pub struct Discoverer {
     /// out (a stair looked down on: each tread glimpsed past the edge above it), metres, and the
     /// reference they were measured from (its first index).
     descent: Descent,
+    /// The floor's height in front of an obstacle whose top is now the reference, metres.
+    before_obstacle_z_m: Option<f64>,
     dir: Option<Direction>,
     extreme_pitch_rad: f64,
     sweep: u32,
@@ -653,6 +655,7 @@ impl Discoverer {
             face: None,
             last_step: None,
             descent: Descent::default(),
+            before_obstacle_z_m: None,
             dir: None,
             extreme_pitch_rad: 0.0,
             sweep: 0,
@@ -864,6 +867,7 @@ impl Discoverer {
         self.face = None;
         self.last_step = None;
         self.descent = Descent::default();
+        self.before_obstacle_z_m = None;
         self.cur = None;
         self.held = None;
         self.sweep += 1;
@@ -1071,7 +1075,15 @@ impl Discoverer {
                 self.face = Some(f);
                 self.face_top_seen(base, face_rise.unwrap_or(0.0), step, t_s, out);
                 self.face = None;
+                self.before_obstacle_z_m = Some(base.mean_z_m());
             }
+            self.last_step = None;
+            return;
+        }
+        // Beyond an obstacle's top, the floor behind it at the floor's height in front: no drop
+        // the user can step down.
+        let behind_obstacle = self.before_obstacle_z_m.take().filter(|_| outward);
+        if behind_obstacle.is_some_and(|z| libm::fabs(s.mean_z_m() - z) < self.cfg.min_step_m) {
             self.last_step = None;
             return;
         }
@@ -1595,6 +1607,19 @@ mod tests {
         assert_eq!(final_class(&boxed), Some(HazardClass::Obstacle));
         let wall = [(0.0, 0.0), (1.7, 0.0), (1.7, 2.5)];
         assert_eq!(final_class(&wall), Some(HazardClass::Wall));
+    }
+
+    #[test]
+    fn the_floor_behind_an_obstacle_is_no_step_down() {
+        // A 60 cm box 0.8 m deep at 1.5 m, swept finely past its top to the floor behind it.
+        let ground = [(0.0, 0.0), (1.5, 0.0), (1.5, 0.6), (2.3, 0.6), (2.3, 0.0), (12.0, 0.0)];
+        let told = sweep_ground(&ground, 0.5, 0.0625, -6.0);
+        let classes: std::vec::Vec<_> = told.iter().map(|h| h.class).collect();
+        assert_eq!(classes, [HazardClass::Wall, HazardClass::Obstacle], "{told:?}");
+        // A real drop past a raised floor is still told.
+        let ground = [(0.0, 0.0), (1.5, 0.0), (1.5, 0.15), (2.3, 0.15), (2.3, -0.2), (12.0, -0.2)];
+        let told = sweep_ground(&ground, 0.5, 0.0625, -6.0);
+        assert!(told.iter().any(|h| h.class == HazardClass::StepDown), "{told:?}");
     }
 
     #[test]
