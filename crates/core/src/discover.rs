@@ -325,6 +325,13 @@ impl Surface {
         self.last = p;
     }
 
+    /// Where the beam left it: its newest point's distance, metres (its farthest or nearest
+    /// point may be one seen long before, in a walk's frame off by the walking speed's error
+    /// since).
+    fn end_x_m(&self) -> f64 {
+        self.last.x_m
+    }
+
     /// Merge a later surface's points into this one (an edge that was not one).
     fn absorb(&mut self, o: &Surface) {
         // Shift the other's moments to this surface's origin.
@@ -445,7 +452,7 @@ impl Descent {
         let between = || {
             between
                 .iter()
-                .filter(|&&(d, x)| x > base.x_max && d < drop_m - 0.5 * cfg.min_step_m)
+                .filter(|&&(d, x)| x > base.end_x_m() && d < drop_m - 0.5 * cfg.min_step_m)
                 .map(|&(d, _)| d)
         };
         let n = between().count();
@@ -476,6 +483,9 @@ impl Descent {
 struct Face {
     /// Highest point so far.
     top: Point,
+    /// Where it rises from: the last return before it on the reference's level (or the
+    /// reference's end), metres.
+    edge_x_m: f64,
     /// The face's closed segments (the current one is added when it is weighed).
     closed: Option<Surface>,
     /// What has been told of it: the hazard's slot and class.
@@ -537,6 +547,8 @@ const FACE_TOP_GAP_M: f64 = 0.1;
 const STAIR_RISE_M: core::ops::RangeInclusive<f64> = 0.10..=0.22;
 /// The most steps a stair looked down on is counted to.
 const MAX_DESCENT_STEPS: u32 = 8;
+/// Points of the sweep kept to find where a face rises from.
+const TRAIL: usize = 8;
 /// Consecutive points off the reference's level that split a segment.
 const SPLIT_POINTS: usize = 4;
 /// How far off the level they must be, metres.
@@ -616,6 +628,8 @@ pub struct Discoverer {
     /// The newest points of the current segment, newest last (to split a floor from a ramp
     /// the tracker follows without an edge).
     recent: [Option<Point>; SPLIT_POINTS],
+    /// The last points of the sweep, whatever their segment.
+    trail: [Option<Point>; TRAIL],
     /// The level reference of this sweep.
     base: Option<Surface>,
     /// A face rising from the reference.
@@ -651,6 +665,7 @@ impl Discoverer {
             cur: None,
             held: None,
             recent: [None; SPLIT_POINTS],
+            trail: [None; TRAIL],
             base: None,
             face: None,
             last_step: None,
@@ -775,6 +790,8 @@ impl Discoverer {
         }
         self.recent.rotate_left(1);
         self.recent[SPLIT_POINTS - 1] = Some(p);
+        self.trail.rotate_left(1);
+        self.trail[TRAIL - 1] = Some(p);
     }
 
     /// The current segment is the reference, and its newest points have all left the
@@ -870,6 +887,7 @@ impl Discoverer {
         self.before_obstacle_z_m = None;
         self.cur = None;
         self.held = None;
+        self.trail = [None; TRAIL];
         self.sweep += 1;
     }
 
@@ -955,11 +973,19 @@ impl Discoverer {
             return;
         }
         // Not (yet) level: a face, a ramp, or too short to tell.
+        if closed
+            && self.face.is_some_and(|f| f.told.is_none())
+            && s.z_max < base.mean_z_m() + self.cfg.min_step_m
+        {
+            // Back down on the floor's level after a short rise: that was no face (a bob).
+            self.face = None;
+        }
         let outward = self.outward();
         let top = if outward { highest(&s) } else { s.first };
         let rising = (outward && top.z_m > base.mean_z_m()) || (!outward && s.first.z_m > base.mean_z_m());
         if rising && (self.is_steep(&s) || s.extent_x_m() < self.cfg.min_level_extent_m) {
-            let mut face = self.face.unwrap_or(Face { top, closed: None, told: None });
+            let edge_x_m = self.rise_edge(&base, &s);
+            let mut face = self.face.unwrap_or(Face { top, edge_x_m, closed: None, told: None });
             if top.z_m >= face.top.z_m {
                 face.top = top;
             }
@@ -1040,7 +1066,21 @@ impl Discoverer {
     /// Where a face rising from the reference stands: the reference's far end (outward) or near
     /// end (inward).
     fn face_edge(&self, base: &Surface) -> f64 {
-        if self.outward() { base.x_max } else { base.x_min }
+        self.face.map_or(base.end_x_m(), |f| f.edge_x_m)
+    }
+
+    /// Where a face whose first point is `s.first` rises from: the last return before it, when
+    /// that one lies on the reference's level (a piece of floor too tilted by a bob to join the
+    /// reference may lie between the two), else the reference's end.
+    fn rise_edge(&self, base: &Surface, s: &Surface) -> f64 {
+        let level = base.mean_z_m();
+        self.trail
+            .iter()
+            .rev()
+            .flatten()
+            .find(|p| p.index < s.first.index)
+            .filter(|p| libm::fabs(p.z_m - level) < self.cfg.min_step_m)
+            .map_or(base.end_x_m(), |p| p.x_m)
     }
 
     /// A level surface after the reference with height change `dz`: a step (or stairs), or an
@@ -1094,10 +1134,11 @@ impl Discoverer {
         } else if height < 0.0 {
             // Looking over a step down, the edge is hidden: it lies between the reference's last
             // point and where the first beam beyond it crossed the reference's height.
-            let cross = s.first.crossing_x_m(base.mean_z_m()).filter(|&c| c > base.x_max);
-            cross.map_or(base.x_max, |c| 0.5 * (base.x_max + c))
+            let end = base.end_x_m();
+            let cross = s.first.crossing_x_m(base.mean_z_m()).filter(|&c| c > end);
+            cross.map_or(end, |c| 0.5 * (end + c))
         } else {
-            base.x_max
+            base.end_x_m()
         };
         if face_rise.is_some_and(|r| r > self.cfg.max_step_m) || height > self.cfg.max_step_m {
             let rise = face_rise.unwrap_or(height).max(height);
@@ -1212,7 +1253,7 @@ impl Discoverer {
         // end (a slope that meets it far from there is no ramp from this floor).
         let t = libm::tan(slope);
         let meet = s.mean_x_m() + (base.mean_z_m() - s.mean_z_m()) / t;
-        let end = if outward { base.x_max } else { base.x_min };
+        let end = base.end_x_m();
         if libm::fabs(meet - end) > RAMP_JOIN_M {
             return;
         }
@@ -1220,7 +1261,7 @@ impl Discoverer {
         let margin = (a - self.cfg.level_slope_rad) * 2.0;
         let slot = self.announce(class, edge, None, Some(user_slope), step, t_s, margin, out);
         // The level beyond the ramp is no new step: mark the change as told.
-        self.face = slot.map(|k| Face { top: s.last, closed: None, told: Some((k, class)) });
+        self.face = slot.map(|k| Face { top: s.last, edge_x_m: edge, closed: None, told: Some((k, class)) });
     }
 
     /// Announce a hazard (or recognise one seen on an earlier sweep). Returns its slot.
@@ -1620,6 +1661,21 @@ mod tests {
         let ground = [(0.0, 0.0), (1.5, 0.0), (1.5, 0.15), (2.3, 0.15), (2.3, -0.2), (12.0, -0.2)];
         let told = sweep_ground(&ground, 0.5, 0.0625, -6.0);
         assert!(told.iter().any(|h| h.class == HazardClass::StepDown), "{told:?}");
+    }
+
+    #[test]
+    fn a_wall_stands_where_the_floor_last_met_it_not_where_a_bump_rose() {
+        // A 4 cm rise at 1.2 m (as a bob makes one), the floor again, tilted 4 deg (as a bob
+        // tilts it) so that it does not join the floor before, then a wall at 1.75 m.
+        let ground =
+            [(0.0, 0.0), (1.2, 0.0), (1.25, 0.04), (1.3, 0.04), (1.35, 0.0), (1.75, -0.028), (1.75, 2.5)];
+        let told = sweep_ground(&ground, 0.5, 0.0625, -6.0);
+        assert_eq!(
+            told.iter().map(|h| h.class).collect::<std::vec::Vec<_>>(),
+            [HazardClass::Wall],
+            "{told:?}"
+        );
+        assert!((told[0].distance_m - 1.75).abs() < 0.05, "{told:?}");
     }
 
     #[test]
