@@ -1253,7 +1253,9 @@ impl Discoverer {
         // end (a slope that meets it far from there is no ramp from this floor).
         let t = libm::tan(slope);
         let meet = s.mean_x_m() + (base.mean_z_m() - s.mean_z_m()) / t;
-        let end = base.end_x_m();
+        // (The floor may have taken the ramp's first returns, a few centimetres up: then the
+        // ramp's first return is where the floor was left.)
+        let end = if base.last.index >= s.first.index { s.first.x_m } else { base.end_x_m() };
         if libm::fabs(meet - end) > RAMP_JOIN_M {
             return;
         }
