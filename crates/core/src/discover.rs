@@ -1161,11 +1161,11 @@ impl Discoverer {
             let ratio = m.rise_m / height;
             let k = libm::round(ratio);
             let similar = k >= 1.0 && libm::fabs(ratio - k) <= self.cfg.stair_rise_tolerance * k;
-            // (Two edges closer than a tread are one edge seen twice as the hand wobbles.)
-            if similar
-                && (MIN_STAIR_RUN_M..=self.cfg.max_stair_run_m).contains(&run)
-                && m.rise_m * height > 0.0
-            {
+            // (Two edges closer than a tread are one edge seen twice as the hand wobbles the beam
+            // back over it; on the way out each level stands a rise above the last, so there the
+            // walk, which foreshortens every tread seen, may bring them closer.)
+            let min_run = if outward { 0.0 } else { MIN_STAIR_RUN_M };
+            if similar && (min_run..=self.cfg.max_stair_run_m).contains(&run) && m.rise_m * height > 0.0 {
                 let stairs = if height > 0.0 { HazardClass::StairsUp } else { HazardClass::StairsDown };
                 let steps = m.steps + k as u32;
                 let run_sum = m.run_sum_m + run;
@@ -1678,6 +1678,21 @@ mod tests {
             "{told:?}"
         );
         assert!((told[0].distance_m - 1.75).abs() < 0.05, "{told:?}");
+    }
+
+    #[test]
+    fn steps_stacked_on_the_way_out_are_a_stair_however_short_their_treads_look() {
+        // Three 16 cm steps whose treads look 12 cm deep (as a walk foreshortens 30 cm ones).
+        let mut ground = std::vec![(0.0, 0.0), (1.5, 0.0)];
+        for i in 0..3 {
+            let x = 1.5 + 0.12 * i as f64;
+            ground.push((x, 0.16 * (i + 1) as f64));
+            ground.push((x + 0.12, 0.16 * (i + 1) as f64));
+        }
+        ground.push((12.0, 0.48));
+        let told = sweep_ground(&ground, 0.2, 0.01, -6.0);
+        let last = told.iter().rev().find(|h| h.id == told[0].id).unwrap();
+        assert_eq!(last.class, HazardClass::StairsUp, "{told:?}");
     }
 
     #[test]
