@@ -558,8 +558,13 @@ const STAIR_ENVELOPE_MIN_RUN_M: f64 = 0.2;
 /// ... and less steeply than this, is a stair whose treads fall between samples, radians ...
 const STAIR_ENVELOPE_MAX_RAD: f64 = 55.0 * core::f64::consts::PI / 180.0;
 /// ... when its points leave a sawtooth of at least this RMS about their line, metres (a wall
-/// smeared by the walk into a slope leaves only noise).
+/// smeared by the walk into a slope leaves only noise) ...
 const STAIR_SAWTOOTH_M: f64 = 0.025;
+/// ... or whatever their sawtooth when it rises at most this steeply, radians: a stair's pitch
+/// (20-40 deg), which a wall tilted by a walk's speed error (35 deg from plumb at most) does not
+/// reach (`hazdiag tune`: with acceleration walking 64.8 / 79.2 to 65.4 / 79.9 % right, pitch only
+/// -0.6 / 0 points; 45 deg told more tilted walls as stairs without the accelerometer).
+const STAIR_PITCH_MAX_RAD: f64 = 40.0 * core::f64::consts::PI / 180.0;
 /// A ramp's line meets the reference's level within this of the reference's end, metres.
 const RAMP_JOIN_M: f64 = 0.8;
 /// A ramp's points lie within this RMS of their line, metres.
@@ -1022,8 +1027,8 @@ impl Discoverer {
         let edge = self.face_edge(&base);
         let envelope = fit.n >= 4
             && fit.extent_x_m() >= STAIR_ENVELOPE_MIN_RUN_M
-            && slope < STAIR_ENVELOPE_MAX_RAD
-            && fit.residual_m() >= STAIR_SAWTOOTH_M;
+            && (slope < STAIR_PITCH_MAX_RAD
+                || slope < STAIR_ENVELOPE_MAX_RAD && fit.residual_m() >= STAIR_SAWTOOTH_M);
         // More rise right after a step told (its tread between samples): a stair, when the face
         // starts within a tread of that step's edge.
         let after_step = self.last_step.filter(|m| {
