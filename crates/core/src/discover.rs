@@ -547,6 +547,9 @@ const FACE_TOP_GAP_M: f64 = 0.1;
 const STAIR_RISE_M: core::ops::RangeInclusive<f64> = 0.10..=0.22;
 /// The most steps a stair looked down on is counted to.
 const MAX_DESCENT_STEPS: u32 = 8;
+/// A face's top this much nearer than where the face rises is a stray return, metres (a face
+/// stands at its edge; a walk's speed error or tilt moves its returns by up to about 0.3 m).
+const STRAY_FACE_M: f64 = 0.4;
 /// Points of the sweep kept to find where a face rises from.
 const TRAIL: usize = 8;
 /// Consecutive points off the reference's level that split a segment.
@@ -990,6 +993,10 @@ impl Discoverer {
         let rising = (outward && top.z_m > base.mean_z_m()) || (!outward && s.first.z_m > base.mean_z_m());
         if rising && (self.is_steep(&s) || s.extent_x_m() < self.cfg.min_level_extent_m) {
             let edge_x_m = self.rise_edge(&base, &s);
+            if outward && top.x_m < self.face.map_or(edge_x_m, |f| f.edge_x_m) - STRAY_FACE_M {
+                // Its top well short of where the face stands: a stray return, not the face.
+                return;
+            }
             let mut face = self.face.unwrap_or(Face { top, edge_x_m, closed: None, told: None });
             if top.z_m >= face.top.z_m {
                 face.top = top;
@@ -1701,6 +1708,20 @@ mod tests {
     }
 
     #[test]
+    fn a_stray_return_well_short_of_the_floor_is_no_face() {
+        // A bare floor, swept 2 deg a sample from a wrist 1 m up; at -30 deg one return lies 8 cm
+        // short (a bob) and the next, a stray, 1.2 m short: the tracker cuts the floor there.
+        let floor = [(0.0, 0.0), (12.0, 0.0)];
+        let k = 20; // -70 + 2 * 20 = -30 deg
+        let short = |k: usize, by: f64| {
+            let p = (-70.0 + 2.0 * k as f64).to_radians();
+            (k, cast(p, &floor).unwrap() - by)
+        };
+        let told = sweep_ground_with(&floor, 2.0, 0.0333, -6.0, &[short(k, 0.08), short(k + 1, 1.2)]);
+        assert!(told.is_empty(), "{told:?}");
+    }
+
+    #[test]
     fn a_floor_that_rises_gently_is_a_ramp_not_a_step() {
         for (slope_deg, class) in [(6.0, Some(HazardClass::RampUp)), (2.0, None)] {
             let told = gentle_rise(slope_deg);
@@ -1778,6 +1799,17 @@ mod tests {
 
     /// A sweep outward from -70 deg, `step_deg` a sample, over a ground profile.
     fn sweep_ground(ground: &[(f64, f64)], step_deg: f64, dt_s: f64, end_deg: f64) -> Vec<Hazard> {
+        sweep_ground_with(ground, step_deg, dt_s, end_deg, &[])
+    }
+
+    /// [`sweep_ground`] with the ranges of some samples replaced (`(sample, range)`).
+    fn sweep_ground_with(
+        ground: &[(f64, f64)],
+        step_deg: f64,
+        dt_s: f64,
+        end_deg: f64,
+        replaced: &[(usize, f64)],
+    ) -> Vec<Hazard> {
         let mut t = tracker();
         let mut d = Discoverer::new(DiscoverConfig { offset_forward_m: OFFSET_M, ..DiscoverConfig::DEFAULT });
         let mut out = std::vec::Vec::new();
@@ -1786,7 +1818,7 @@ mod tests {
         for k in 0..=n {
             let p = (-70.0 + step_deg * k as f64).to_radians();
             let mut s = RangeSample::new(k as f64 * dt_s, 0.0).with_pitch(p);
-            s.range_m = cast(p, ground);
+            s.range_m = replaced.iter().find(|r| r.0 == k).map(|r| r.1).or_else(|| cast(p, ground));
             let step = t.push(&s);
             out.extend(d.push(&s, &step).iter().copied());
             last = Some((step, s.t_s));
