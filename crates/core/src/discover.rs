@@ -1158,6 +1158,11 @@ impl Discoverer {
                 self.face = face;
                 self.face_top_seen(base, rise, step, t_s, out);
                 self.face = None;
+            } else if height > self.cfg.max_step_m {
+                // On the way back, down from a level surface higher than a step to this floor:
+                // that surface was the top of an obstacle, its face at this floor's far end.
+                let margin = height - self.cfg.max_step_m;
+                self.announce(HazardClass::Obstacle, edge, Some(height), None, step, t_s, margin, out);
             }
             self.last_step = None;
             return;
