@@ -871,6 +871,15 @@ impl Discoverer {
 
     /// End of a sweep: a face still rising is a wall; the next sweep starts afresh.
     fn end_sweep(&mut self, step: &Step, t_s: f64, out: &mut Announcements) {
+        // The sweep ended on a return the tracker had no sample left to confirm: at the height
+        // of the segment it broke from, it is more of that surface.
+        if let (Some(h), Some(c)) = (self.held, self.cur)
+            && h.index > c.last.index
+            && libm::fabs(h.z_m - c.mean_z_m()) < 0.5 * self.cfg.min_step_m
+        {
+            self.extend(h);
+            self.held = None;
+        }
         self.close_segment(step, t_s, out);
         if let (Some(base), Some(face), Some(held)) = (self.base, self.face, self.held) {
             // The sweep ended on a return that broke away from a tall face past its top.
