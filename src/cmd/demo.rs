@@ -163,6 +163,7 @@ pub fn run(a: DemoArgs) -> Result<()> {
         pitch: PitchNoise {
             bias_rad_s: 0.1f64.to_radians(),
             sigma_rad: 0.02f64.to_radians(),
+            lag_s: 0.005,
             ..Default::default()
         },
         seed: a.seed,

@@ -279,6 +279,8 @@ impl Point {
 pub struct Surface {
     n: u32,
     first: Point,
+    /// The point after the first (the first again while it is alone).
+    second: Point,
     last: Point,
     // Moments about the first point.
     sx: f64,
@@ -297,6 +299,7 @@ impl Surface {
         Surface {
             n: 1,
             first: p,
+            second: p,
             last: p,
             sx: 0.0,
             sz: 0.0,
@@ -312,6 +315,9 @@ impl Surface {
 
     fn add(&mut self, p: Point) {
         let (dx, dz) = (p.x_m - self.first.x_m, p.z_m - self.first.z_m);
+        if self.n == 1 {
+            self.second = p;
+        }
         self.n += 1;
         self.sx += dx;
         self.sz += dz;
@@ -342,6 +348,9 @@ impl Surface {
         self.szz += o.szz + 2.0 * oz * o.sz + n * oz * oz;
         self.sx += o.sx + n * ox;
         self.sz += o.sz + n * oz;
+        if self.n == 1 {
+            self.second = o.first;
+        }
         self.n += o.n;
         self.x_min = self.x_min.min(o.x_min);
         self.x_max = self.x_max.max(o.x_max);
@@ -1118,10 +1127,16 @@ impl Discoverer {
         // Which side is farther decides whose view this is (the hand's wobble sends the beam
         // back and forth within a sweep).
         let outward = s.mean_x_m() >= base.mean_x_m();
+        // (Its first return low on a riser, the next a step up straight above it, is a step.)
+        let riser_first = s.n >= 2
+            && libm::fabs(s.second.z_m - s.first.z_m)
+                > libm::tan(self.cfg.max_ramp_slope_rad) * libm::fabs(s.second.x_m - s.first.x_m)
+            && libm::fabs(s.second.z_m - s.first.z_m) >= 0.5 * self.cfg.min_step_m;
         if outward
             && self.face.is_none_or(|f| f.closed.is_none() && f.told.is_none())
             && libm::fabs(dz) < self.cfg.max_step_m
             && libm::fabs(s.first.z_m - base.mean_z_m()) < self.cfg.min_step_m
+            && !riser_first
         {
             // It leaves the floor's height gradually, no riser (a segment of its own) or hidden
             // edge between: a slope (a ramp, told once long enough), not a step.
