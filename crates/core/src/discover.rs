@@ -420,6 +420,8 @@ enum Direction {
 #[derive(Clone, Copy, Debug, PartialEq)]
 struct StepMark {
     edge_x_m: f64,
+    /// When it was told, seconds.
+    t_s: f64,
     rise_m: f64,
     hazard: usize,
     steps: u32,
@@ -1206,7 +1208,12 @@ impl Discoverer {
             // back over it; on the way out each level stands a rise above the last, so there the
             // walk, which foreshortens every tread seen, may bring them closer.)
             let min_run = if outward { 0.0 } else { MIN_STAIR_RUN_M };
-            if similar && (min_run..=self.cfg.max_stair_run_m).contains(&run) && m.rise_m * height > 0.0 {
+            // In the frame of an assumed walk, the tread between two edges seen apart in time is
+            // off by the walking speed's error over that time.
+            let walk_slack =
+                if self.gait.walking() { WALK_SPEED_ERROR_M_S * (t_s - m.t_s).max(0.0) } else { 0.0 };
+            let max_run = self.cfg.max_stair_run_m + walk_slack;
+            if similar && (min_run..=max_run).contains(&run) && m.rise_m * height > 0.0 {
                 let stairs = if height > 0.0 { HazardClass::StairsUp } else { HazardClass::StairsDown };
                 let steps = m.steps + k as u32;
                 let run_sum = m.run_sum_m + run;
@@ -1223,7 +1230,7 @@ impl Discoverer {
                     out,
                 );
                 self.last_step =
-                    Some(StepMark { edge_x_m: edge, rise_m: height, steps, run_sum_m: run_sum, ..m });
+                    Some(StepMark { edge_x_m: edge, t_s, rise_m: height, steps, run_sum_m: run_sum, ..m });
                 return;
             }
         }
@@ -1266,8 +1273,14 @@ impl Discoverer {
             return;
         }
         let slot = self.announce(class, edge, Some(height), None, step, t_s, margin, out);
-        self.last_step =
-            slot.map(|hazard| StepMark { edge_x_m: edge, rise_m: height, hazard, steps: 1, run_sum_m: 0.0 });
+        self.last_step = slot.map(|hazard| StepMark {
+            edge_x_m: edge,
+            t_s,
+            rise_m: height,
+            hazard,
+            steps: 1,
+            run_sum_m: 0.0,
+        });
     }
 
     /// A long sloped surface after the reference is a ramp.
