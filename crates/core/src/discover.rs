@@ -1137,11 +1137,15 @@ impl Discoverer {
         if outward
             && self.face.is_none_or(|f| f.closed.is_none() && f.told.is_none())
             && libm::fabs(dz) < self.cfg.max_step_m
-            && libm::fabs(s.first.z_m - base.mean_z_m()) < self.cfg.min_step_m
+            && (libm::fabs(s.first.z_m - base.mean_z_m()) < self.cfg.min_step_m
+                || (s.first.index > base.last.index
+                    && libm::fabs(s.first.z_m - base.last.z_m) < 0.5 * self.cfg.min_step_m))
             && !riser_first
         {
             // It leaves the floor's height gradually, no riser (a segment of its own) or hidden
-            // edge between: a slope (a ramp, told once long enough), not a step.
+            // edge between: a slope (a ramp, told once long enough), not a step. (It may start
+            // above the floor's height where the floor took a ramp's first returns: then it
+            // goes on from the floor's last return without a jump.)
             return;
         }
         let face = self.face.take();
