@@ -1605,11 +1605,7 @@ mod tests {
     #[test]
     fn a_wall_is_a_wall_and_a_bare_floor_is_quiet() {
         let told = sweep(2.0, 3.0, 20.0, false);
-        assert_eq!(
-            told.iter().map(|h| h.class).collect::<std::vec::Vec<_>>(),
-            [HazardClass::Wall],
-            "{told:?}"
-        );
+        assert_eq!(classes(&told), [HazardClass::Wall], "{told:?}");
         assert!((told[0].distance_m - 2.0).abs() < 0.1);
         assert!(sweep(50.0, 0.0, -10.0, true).is_empty());
     }
@@ -1618,11 +1614,7 @@ mod tests {
     fn a_sweep_ending_on_a_rise_of_a_steps_height_says_unknown() {
         // The beam stops half way up a face 2 m ahead: a step or a wall, it cannot tell.
         let told = sweep(2.0, 3.0, -23.0, false);
-        assert_eq!(
-            told.iter().map(|h| h.class).collect::<std::vec::Vec<_>>(),
-            [HazardClass::Unknown],
-            "{told:?}"
-        );
+        assert_eq!(classes(&told), [HazardClass::Unknown], "{told:?}");
         assert!((told[0].distance_m - 2.0).abs() < 0.1, "{told:?}");
     }
 
@@ -1664,7 +1656,7 @@ mod tests {
         assert_eq!(last.class, HazardClass::StairsDown, "{told:?}");
         // A drop-off as deep, nothing between: one step down.
         let told = sweep_ground(&[(0.0, 0.0), (1.6, 0.0), (1.6, -0.6), (8.0, -0.6)], 0.3, 0.01, -15.0);
-        assert_eq!(told.iter().map(|h| h.class).collect::<std::vec::Vec<_>>(), [HazardClass::StepDown]);
+        assert_eq!(classes(&told), [HazardClass::StepDown]);
     }
 
     #[test]
@@ -1715,8 +1707,7 @@ mod tests {
         // A 60 cm box 0.8 m deep at 1.5 m, swept finely past its top to the floor behind it.
         let ground = [(0.0, 0.0), (1.5, 0.0), (1.5, 0.6), (2.3, 0.6), (2.3, 0.0), (12.0, 0.0)];
         let told = sweep_ground(&ground, 0.5, 0.0625, -6.0);
-        let classes: std::vec::Vec<_> = told.iter().map(|h| h.class).collect();
-        assert_eq!(classes, [HazardClass::Wall, HazardClass::Obstacle], "{told:?}");
+        assert_eq!(classes(&told), [HazardClass::Wall, HazardClass::Obstacle], "{told:?}");
         // A real drop past a raised floor is still told.
         let ground = [(0.0, 0.0), (1.5, 0.0), (1.5, 0.15), (2.3, 0.15), (2.3, -0.2), (12.0, -0.2)];
         let told = sweep_ground(&ground, 0.5, 0.0625, -6.0);
@@ -1730,11 +1721,7 @@ mod tests {
         let ground =
             [(0.0, 0.0), (1.2, 0.0), (1.25, 0.04), (1.3, 0.04), (1.35, 0.0), (1.75, -0.028), (1.75, 2.5)];
         let told = sweep_ground(&ground, 0.5, 0.0625, -6.0);
-        assert_eq!(
-            told.iter().map(|h| h.class).collect::<std::vec::Vec<_>>(),
-            [HazardClass::Wall],
-            "{told:?}"
-        );
+        assert_eq!(classes(&told), [HazardClass::Wall], "{told:?}");
         assert!((told[0].distance_m - 1.75).abs() < 0.05, "{told:?}");
     }
 
@@ -1841,6 +1828,11 @@ mod tests {
             }
         }
         best
+    }
+
+    /// The classes told, in order.
+    fn classes(told: &[Hazard]) -> Vec<HazardClass> {
+        told.iter().map(|h| h.class).collect()
     }
 
     /// A sweep outward from -70 deg, `step_deg` a sample, over a ground profile.
