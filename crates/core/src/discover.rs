@@ -420,8 +420,9 @@ enum Direction {
 #[derive(Clone, Copy, Debug, PartialEq)]
 struct StepMark {
     edge_x_m: f64,
-    /// When it was told, seconds.
+    /// When it was told, seconds, and whether on the way out.
     t_s: f64,
+    outward: bool,
     rise_m: f64,
     hazard: usize,
     steps: u32,
@@ -1217,7 +1218,9 @@ impl Discoverer {
             let walk_slack =
                 if self.gait.walking() { WALK_SPEED_ERROR_M_S * (t_s - m.t_s).max(0.0) } else { 0.0 };
             let max_run = self.cfg.max_stair_run_m + walk_slack;
-            if similar && (min_run..=max_run).contains(&run) && m.rise_m * height > 0.0 {
+            // On the way back over a step told on the way out, it is that step seen again.
+            let back_over = !outward && m.outward;
+            if similar && !back_over && (min_run..=max_run).contains(&run) && m.rise_m * height > 0.0 {
                 let stairs = if height > 0.0 { HazardClass::StairsUp } else { HazardClass::StairsDown };
                 let steps = m.steps + k as u32;
                 let run_sum = m.run_sum_m + run;
@@ -1233,8 +1236,15 @@ impl Discoverer {
                     t_s,
                     out,
                 );
-                self.last_step =
-                    Some(StepMark { edge_x_m: edge, t_s, rise_m: height, steps, run_sum_m: run_sum, ..m });
+                self.last_step = Some(StepMark {
+                    edge_x_m: edge,
+                    t_s,
+                    outward,
+                    rise_m: height,
+                    steps,
+                    run_sum_m: run_sum,
+                    ..m
+                });
                 return;
             }
         }
@@ -1280,6 +1290,7 @@ impl Discoverer {
         self.last_step = slot.map(|hazard| StepMark {
             edge_x_m: edge,
             t_s,
+            outward,
             rise_m: height,
             hazard,
             steps: 1,
