@@ -479,12 +479,10 @@ impl Descent {
             let worst = between().map(off).fold(0.0, f64::max);
             (STAIR_RISE_M.contains(&rise) && worst <= tolerance).then_some(worst)
         };
+        // (`min_by` keeps the first of equal misfits: the fewer steps.)
         (2..=MAX_DESCENT_STEPS)
             .filter_map(|k| misfit(k).map(|m| (k, m)))
-            .fold(None, |best: Option<(u32, f64)>, (k, m)| match best {
-                Some((_, b)) if b <= m => best,
-                _ => Some((k, m)),
-            })
+            .min_by(|a, b| a.1.total_cmp(&b.1))
             .map(|(k, _)| k)
     }
 }

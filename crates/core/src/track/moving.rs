@@ -906,6 +906,7 @@ impl PlaneModel for GaitBank {
             // ln(l_still / l_walk), one logarithm for the two.
             let log_ratio = (-0.5 * (es * es / ss - ew * ew / sw + libm::log(ss / sw)))
                 .clamp(-MAX_EVIDENCE_NATS, MAX_EVIDENCE_NATS);
+            // (`min` also turns a NaN ratio into odds for the still hand.)
             let odds_still = (1.0 - prior) / prior * libm::exp(log_ratio.min(700.0));
             // Keep both hypotheses alive: a probability never quite reaches 0 or 1.
             self.p_walk = (1.0 / (1.0 + odds_still)).clamp(0.01, 0.99);
