@@ -272,6 +272,18 @@ pub struct TrackerConfig {
 /// standing hand's tremor dithers the beam across an edge by a few tenths of a degree).
 const RETURN_MARGIN_RAD: f64 = 1.5 * (core::f64::consts::PI / 180.0);
 
+/// A candidate whose next sample stays off the old surface by this share of its deviation is an
+/// edge, though the confirmation gate took the next sample ([`held_off`]; `vcane eval --split
+/// tune`: pitch only walking 84.6 / 84.5 % to 89.6 / 87.2 % recall at 0.28 / 0.24 to 0.27 / 0.27
+/// false a sweep, with acceleration +0.6-0.8 points, standing as before; a share of 1.0 gained
+/// half as much, 0.5 the same).
+const HELD_OFF_SHARE: f64 = 0.7;
+
+/// ... if the candidate's own deviation is more than this share of its range (the paper's jumps
+/// are 5 %: at 0.05 or 0.08 pitch only walking gained a point more but 0.02-0.1 more false a
+/// sweep; at 0.12 a point less).
+const HELD_OFF_JUMP: f64 = 0.1;
+
 /// The old surface's track after a feature (see [`TrackerConfig::return_window_s`]).
 #[derive(Clone, Copy, Debug)]
 struct Previous<M> {
@@ -688,7 +700,7 @@ impl<M: PlaneModel + Clone> Tracker<M> {
                 self.pending = Some(this);
                 step.status = Status::Candidate;
             }
-            (DecisionRule::Confirm, Some(c)) if pass => {
+            (DecisionRule::Confirm, Some(c)) if pass && !held_off(&c, nu) => {
                 // The candidate was a one-sample glitch: the old surface goes on.
                 step.glitch_index = Some(c.index);
                 step.filtered_m = Some(self.model.correct(z, r));
@@ -722,6 +734,16 @@ impl<M: PlaneModel + Clone> Tracker<M> {
         }
         step
     }
+}
+
+/// Whether the sample after a candidate stays off the old surface on the candidate's side, by
+/// at least [`HELD_OFF_SHARE`] of the candidate's deviation, itself more than [`HELD_OFF_JUMP`]
+/// of the range: an edge whose second sample the old track's widened gate still takes, not a
+/// one-sample glitch (a glitch's next sample is back on the surface).
+fn held_off(c: &Candidate, nu: f64) -> bool {
+    nu * c.innovation_m > 0.0
+        && libm::fabs(nu) >= HELD_OFF_SHARE * libm::fabs(c.innovation_m)
+        && libm::fabs(c.innovation_m) > HELD_OFF_JUMP * c.predicted_m
 }
 
 fn feature(c: &Candidate, decided_index: u64, decided_t_s: f64, kind: FeatureKind) -> Feature {

@@ -63,6 +63,37 @@ fn a_single_glitch_is_not_a_feature_with_confirmation_but_is_for_the_paper() {
     assert!(n >= 1);
 }
 
+/// A floor 1 m below seen through a noisy sensor (10 cm), dropping by 11 cm at 30 deg down:
+/// each sample past the edge lies about 0.22 m (2.2 sigma, 11 % of the range) beyond the floor.
+#[test]
+fn a_deviation_held_on_the_next_sample_is_an_edge_though_the_wide_gate_takes_it() {
+    let cfg = TrackerConfig {
+        noise: ObservationNoise::Constant { sigma_m: 0.1, relative: 0.0 },
+        gate_probability: 0.9,
+        confirm_gate_probability: 0.9999,
+        ..cfg(DecisionRule::Confirm)
+    };
+    let range = |i: usize, drop_m: f64| {
+        let th = (-60.0 + i as f64).to_radians();
+        let x_edge = 1.0 / libm::tan(30f64.to_radians());
+        let depth = if -1.0 / libm::tan(th) < x_edge { 1.0 } else { 1.0 + drop_m };
+        RangeSample::new(i as f64 * 0.05, -depth / libm::sin(th)).with_pitch(th)
+    };
+    let run = |samples: &[RangeSample]| {
+        let mut t = Tracker::new(KnownAngle::new(0.0, 0.0, 0.0, 0.0), cfg);
+        samples.iter().filter_map(|s| t.push(s).feature).collect::<Vec<_>>()
+    };
+    let drop: Vec<RangeSample> = (0..40).map(|i| range(i, 0.11)).collect();
+    let found = run(&drop);
+    assert_eq!(found.len(), 1, "{found:?}");
+    assert_eq!(found[0].index, 30);
+    assert_eq!(found[0].kind, FeatureKind::JumpFarther);
+    // One sample as far off, the next back on the floor: a glitch still.
+    let mut glitch: Vec<RangeSample> = (0..40).map(|i| range(i, 0.0)).collect();
+    glitch[30] = range(30, 0.11);
+    assert!(run(&glitch).is_empty());
+}
+
 #[test]
 fn gamma_free_finds_a_drop_off_as_a_jump_farther() {
     // Constant-rate pivot over a floor 1 m below that drops by 20 cm at x = 1.5 m.
