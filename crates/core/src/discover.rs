@@ -932,6 +932,19 @@ impl Discoverer {
         }
     }
 
+    /// Whether closed surface `s` lies flat a step or more below the reference, beyond its end,
+    /// one return short of a level surface: the far floor of a drop that a grazing beam glimpsed
+    /// (or the sweep ran out on), not a guess from a lone return.
+    fn short_drop(&self, base: &Surface, s: &Surface) -> bool {
+        self.outward()
+            && s.n >= 2
+            && s.n + 1 >= self.cfg.min_level_points
+            && s.first.x_m > base.end_x_m()
+            && s.z_max < base.mean_z_m() - self.cfg.min_step_m
+            && s.extent_x_m() >= self.cfg.min_level_extent_m
+            && libm::fabs(s.slope_rad()) <= self.cfg.level_slope_rad
+    }
+
     fn is_level(&self, s: &Surface) -> bool {
         s.n >= self.cfg.min_level_points
             && s.extent_x_m() >= self.cfg.min_level_extent_m
@@ -982,7 +995,7 @@ impl Discoverer {
             self.base = Some(b);
             return;
         }
-        if self.is_level(&s) {
+        if self.is_level(&s) || (closed && self.short_drop(&base, &s)) {
             if libm::fabs(dz) < self.cfg.min_step_m
                 && self.face.is_none_or(|f| f.rise_m(&base) < self.cfg.min_step_m)
             {
@@ -1635,6 +1648,18 @@ mod tests {
         assert_eq!(told[0].class, HazardClass::StepDown);
         assert!((told[0].height_m.unwrap() + 0.2).abs() < 0.02, "{:?}", told[0]);
         assert!((told[0].distance_m - 1.6).abs() < 0.1, "{:?}", told[0]);
+    }
+
+    #[test]
+    fn a_drop_glimpsed_by_two_returns_as_the_sweep_ends_is_a_step_down() {
+        // A coarse sweep (2.5 deg a sample) that ends two samples past a 40 cm drop at 1.6 m.
+        let ground = [(0.0, 0.0), (1.6, 0.0), (1.6, -0.4), (8.0, -0.4)];
+        let told = sweep_ground(&ground, 2.5, 0.0625, -27.5);
+        assert_eq!(classes(&told), [HazardClass::StepDown], "{told:?}");
+        assert!((told[0].height_m.unwrap() + 0.4).abs() < 0.02, "{:?}", told[0]);
+        assert!((told[0].distance_m - 1.6).abs() < 0.25, "{:?}", told[0]);
+        // One return past it is no drop yet.
+        assert!(sweep_ground(&ground, 2.5, 0.0625, -30.0).is_empty());
     }
 
     #[test]
