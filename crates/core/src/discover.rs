@@ -702,6 +702,11 @@ impl Discoverer {
         &self.cfg
     }
 
+    /// How far the walk assumed so far has carried the wrist, metres (diagnostics).
+    pub fn walked_m(&self) -> f64 {
+        self.walked_m
+    }
+
     /// The level reference of the current sweep (diagnostics, plots).
     pub fn reference(&self) -> Option<&Surface> {
         self.base.as_ref()

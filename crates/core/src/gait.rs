@@ -10,14 +10,19 @@
 ///
 /// Walking is either of: the RMS over about a second of the pitch rate band-passed to about
 /// 0.5-3 Hz (the gait's pitch wobble; the sweep's own rate is slower, tremor faster), or, with
-/// an accelerometer, of the vertical acceleration low-passed to 3 Hz (the gait's bob; tremor's
-/// acceleration is faster).
+/// an accelerometer, of the vertical acceleration band-passed about the step frequency (the
+/// gait's bob; tremor's acceleration is faster, also where a slow frame rate aliases it), or
+/// for the [`GaitDetector::quick`] one low-passed to 3 Hz.
 #[derive(Clone, Copy, Debug, PartialEq, Default)]
 pub struct GaitDetector {
     last: Option<(f64, f64)>,
     rate_fast: [f64; 2],
     rate_slow: f64,
     accel_low: [f64; 2],
+    /// The gait band-pass's state on the vertical acceleration: last two inputs and outputs.
+    accel_band: [f64; 4],
+    /// The band-pass's coefficients for the last time step (`b0 = -b2`, `a1`, `a2`).
+    band_gains: (f64, [f64; 3]),
     energy_rate: f64,
     energy_accel: f64,
     /// How much of the energies' averages the samples so far fill (1 - exp(-elapsed / 1 s)):
@@ -37,7 +42,21 @@ pub const WALK_SPEED_M_S: f64 = 1.0;
 const WALK_ACCEL_RMS_M_S2: f64 = 1.4;
 /// ... or above this RMS band-passed pitch rate, rad/s (pitch only).
 const WALK_PITCH_RATE_RMS_RAD_S: f64 = 0.32;
-/// Time constant of the two low-pass stages before both, seconds (a 3 Hz corner).
+/// Centre of the band the vertical acceleration is measured in, Hz (a step frequency of
+/// 1.6-2.2 Hz) ...
+const GAIT_BAND_HZ: f64 = 1.9;
+/// ... and its quality factor (half power at about 1.35 and 2.65 Hz). A still hand's tremor
+/// moves the sensor a few centimetres ahead of the wrist by metres a second squared, and a
+/// 15 Hz camera's frames alias it to a few hertz: below 3 Hz (two low-pass stages, as before)
+/// it read 1.1 m/s^2 RMS, in this band 0.7, against a walk's 1.6-2.8 and 2.0-3.6 (medians of
+/// the tuning runs' 90th percentiles, `LV=1 GAIT=1 cargo run --release -p vcane-eval --example
+/// hazdiag`). A still hand taken for a walk has every point moved by the walk assumed
+/// (`SEEDS=6 hazdiag tune`: standing with acceleration 93.1 to 94.6 % right, the walking
+/// traces 66.3 to 67.1 %, the gait model 79.3 to 79.5 %; a quality factor of 1 or 2 gained
+/// less, 0.7 lost standing; the threshold at 1.1 or 1.8 instead of 1.4 gained nothing).
+const GAIT_BAND_Q: f64 = 1.5;
+/// Time constant of the two low-pass stages before the pitch rate's measure, seconds (a 3 Hz
+/// corner).
 const GAIT_LOW_PASS_S: f64 = 0.05;
 /// Time over which both energies are averaged, seconds (about two steps).
 const ENERGY_S: f64 = 1.0;
@@ -82,13 +101,33 @@ impl GaitDetector {
         let mut level = libm::sqrt(self.energy_rate / fill) / WALK_PITCH_RATE_RMS_RAD_S;
         self.levels[0] = libm::sqrt(self.energy_rate / fill);
         if let Some([_, up]) = accel_m_s2 {
-            let a = lp(&mut self.accel_low, up);
+            // The quick detector keeps the low-pass, which settles sooner than the band-pass
+            // rings up (`vcane eval --split tune`: with the band-pass the trackers' walking
+            // false features rose by up to 0.02 a sweep).
+            let a = if self.quick { lp(&mut self.accel_low, up) } else { self.band(dt, up) };
             self.energy_accel += k_energy * (a * a - self.energy_accel);
             self.levels[1] = libm::sqrt(self.energy_accel / fill);
             level = level.max(self.levels[1] / WALK_ACCEL_RMS_M_S2);
         }
         self.walking = if self.walking { level > WALK_HYSTERESIS } else { level > 1.0 };
         self.speed()
+    }
+
+    /// The vertical acceleration band-passed about the step frequency ([`GAIT_BAND_HZ`],
+    /// [`GAIT_BAND_Q`]; a biquad band-pass of unit gain at its centre).
+    fn band(&mut self, dt: f64, x: f64) -> f64 {
+        if dt != self.band_gains.0 {
+            let w0 = core::f64::consts::TAU * GAIT_BAND_HZ * dt;
+            let (sw, cw) = (libm::sin(w0), libm::cos(w0));
+            let alpha = sw / (2.0 * GAIT_BAND_Q);
+            let a0 = 1.0 + alpha;
+            self.band_gains = (dt, [alpha / a0, -2.0 * cw / a0, (1.0 - alpha) / a0]);
+        }
+        let [b0, a1, a2] = self.band_gains.1;
+        let [x1, x2, y1, y2] = self.accel_band;
+        let y = b0 * (x - x2) - a1 * y1 - a2 * y2;
+        self.accel_band = [x, x1, y, y1];
+        y
     }
 
     /// The two gait measures: the band-passed pitch rate's RMS (rad/s) and the low-passed
@@ -115,8 +154,12 @@ mod tests {
     /// is taken to walk, fed at `rate_hz` with the accelerometer or without; `None` if never
     /// within 3 s.
     fn seen_after(bob_m: f64, wobble_rad: f64, rate_hz: f64, accel: bool) -> Option<f64> {
+        seen_by(GaitDetector::quick(), bob_m, wobble_rad, rate_hz, accel)
+    }
+
+    /// [`seen_after`] for a given detector.
+    fn seen_by(mut g: GaitDetector, bob_m: f64, wobble_rad: f64, rate_hz: f64, accel: bool) -> Option<f64> {
         let w = core::f64::consts::TAU * 1.9;
-        let mut g = GaitDetector::quick();
         (0..(3.0 * rate_hz) as usize).find_map(|i| {
             let t = i as f64 / rate_hz;
             let pitch = -1.0 + 0.35 * t + wobble_rad * libm::sin(w * t + 0.4);
@@ -130,12 +173,16 @@ mod tests {
     fn a_gait_is_seen_within_about_a_step_and_a_still_hand_is_not() {
         // A young average is not read low: 2 cm of bob shows within half a second.
         let t = seen_after(0.02, 0.0, 30.0, true).expect("bob");
-        // 2.4 deg RMS of pitch wobble (the traces' median), from the pitch alone.
         assert!(t < 0.5, "{t}");
+        // 2.4 deg RMS of pitch wobble (the traces' median), from the pitch alone.
         let t = seen_after(0.0, 0.06, 30.0, false).expect("wobble");
         assert!(t < 0.7, "{t}");
         // A steady sweep with no gait is never taken for one.
         assert_eq!(seen_after(0.0, 0.0, 30.0, true), None);
         assert_eq!(seen_after(0.0, 0.0, 100.0, false), None);
+        // The discoverer's detector, band-passed, waits for its averages (about a second).
+        let t = seen_by(GaitDetector::default(), 0.02, 0.0, 15.0, true).expect("bob, band-passed");
+        assert!((0.5..1.5).contains(&t), "{t}");
+        assert_eq!(seen_by(GaitDetector::default(), 0.0, 0.0, 15.0, true), None);
     }
 }

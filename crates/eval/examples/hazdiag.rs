@@ -1,4 +1,8 @@
 //! Diagnostics of the hazard suite: `cargo run --release -p vcane-eval --example hazdiag [tune|held-out] [hand] [class]`.
+//! `SEEDS=N` runs N seeds per combination instead of 2 (a larger sample of the split), `BY=1`
+//! adds the share right by the edge's distance at reach, sensor, speed and trajectory, `V=1`
+//! lists the sweeps that went wrong; `SEED=N HAND=trace|gait [PITCH=1]` dumps one sweep sample
+//! by sample (with the gait detector's levels), `GAIT=1 [LV=1]` the gait detector's shares.
 use vcane_eval::hazards::*;
 use vcane_eval::suite::{HandClass, SensorClass, Split};
 
@@ -80,7 +84,9 @@ fn main() {
     let verbose = std::env::var("V").is_ok();
     let sensors = [SensorClass::Camera15, SensorClass::Camera30, SensorClass::Lidar100];
     for hand in hands {
-        let mut runs = hazard_suite(hand, split, &[20.0, 45.0], &sensors, 2);
+        // `SEEDS=N`: more seeds per combination (a larger sample of the same split).
+        let seeds = std::env::var("SEEDS").ok().and_then(|v| v.parse().ok()).unwrap_or(2);
+        let mut runs = hazard_suite(hand, split, &[20.0, 45.0], &sensors, seeds);
         if let Some(c) = &only {
             runs.retain(|r| r.class.name() == c);
         }
@@ -146,6 +152,38 @@ fn main() {
                     1000.0 * v[v.len() * 9 / 10]
                 );
             }
+            if std::env::var("BY").is_ok() {
+                // Share right by sensor, speed and trajectory (sweeps with a hazard).
+                let mut by: std::collections::BTreeMap<String, (usize, usize)> = Default::default();
+                for m in mine.iter().filter(|m| m.first_truth().is_some()) {
+                    let h = m.first_truth().unwrap();
+                    let scene = generate_scene(m.run.class, m.run.run.split, m.run.run.seed).unwrap();
+                    let (profile, _, _) = m.run.run.simulate_in(scene).unwrap();
+                    let d = h.hazard.edge_x_m - profile.samples[h.reach_index].origin[0];
+                    let bucket = if d < 3.0 {
+                        "<3m"
+                    } else if d < 3.5 {
+                        "3-3.5m"
+                    } else {
+                        ">=3.5m"
+                    };
+                    for key in [
+                        bucket.to_string(),
+                        format!("{:?}", m.run.run.sensor),
+                        format!("{} deg/s", m.run.run.omega_deg_s),
+                        m.run.run.trajectory.to_string(),
+                    ] {
+                        let e = by.entry(key).or_default();
+                        e.0 += m.final_right() as usize;
+                        e.1 += 1;
+                    }
+                }
+                let rows: Vec<String> = by
+                    .iter()
+                    .map(|(k, (r, n))| format!("{k} {:.0}% of {n}", 100.0 * *r as f64 / *n as f64))
+                    .collect();
+                println!("   by: {}", rows.join(", "));
+            }
             if verbose {
                 for m in &mine {
                     if !m.final_right() {
@@ -181,7 +219,7 @@ fn dump(seed: u64, hand: HandClass) {
         if std::env::var("HELD").is_ok() { Split::HeldOut } else { Split::Tune },
         &[20.0, 45.0],
         &[SensorClass::Camera15, SensorClass::Camera30, SensorClass::Lidar100],
-        2,
+        std::env::var("SEEDS").ok().and_then(|v| v.parse().ok()).unwrap_or(2),
     );
     let r = runs.iter().find(|r| r.run.seed == seed).expect("seed");
     let scene = generate_scene(r.class, r.run.split, r.run.seed).unwrap();
@@ -214,9 +252,14 @@ fn dump(seed: u64, hand: HandClass) {
         ..vcane_core::discover::DiscoverConfig::DEFAULT
     };
     let mut finder = vcane_core::discover::HazardFinder::new(cfg, r.run.sensor.observation_noise());
+    let mut gait = vcane_core::discover::GaitDetector::default();
     for (i, s) in samples.iter().enumerate() {
         let s =
             vcane_core::RangeSample { accel_m_s2: s.accel_m_s2.filter(|_| input == Input::PitchAccel), ..*s };
+        if let Some(p) = s.pitch_rad {
+            gait.update(s.t_s, p, s.accel_m_s2);
+            print!("gait {:.3} {:.3} {} ", gait.levels()[0], gait.levels()[1], gait.walking() as u8);
+        }
         let told = finder.push(&s);
 
         let st = finder.last_step().map(|st| format!("{:?}", st.status)).unwrap_or_default();
@@ -224,7 +267,8 @@ fn dump(seed: u64, hand: HandClass) {
             println!("     -> {} id {}", h.class.name(), h.id);
         }
         print!(
-            "{st:12} dz {:+.4} base {:?} ",
+            "{st:12} walked {:.3} dz {:+.4} base {:?} ",
+            finder.discoverer().walked_m(),
             finder.last_displacement_m(),
             finder.discoverer().reference().map(|b| (b.points(), (b.mean_z_m() * 1000.0).round() / 1000.0))
         );
