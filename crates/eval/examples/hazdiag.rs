@@ -187,9 +187,15 @@ fn main() {
             if verbose {
                 for m in &mine {
                     if !m.final_right() {
+                        let d = m.first_truth().map(|h| {
+                            let scene = generate_scene(m.run.class, m.run.run.split, m.run.run.seed).unwrap();
+                            let (profile, _, _) = m.run.run.simulate_in(scene).unwrap();
+                            h.hazard.edge_x_m - profile.samples[h.reach_index].origin[0]
+                        });
                         println!(
-                            "   seed {} {} {} {:?} {} told {:?}",
+                            "   seed {} at {:.2?} m {} {} {:?} {} told {:?}",
                             m.run.run.seed,
+                            d,
                             m.run.class.name(),
                             m.run.run.trajectory,
                             m.run.run.sensor,
