@@ -130,8 +130,8 @@ impl GaitDetector {
         y
     }
 
-    /// The two gait measures: the band-passed pitch rate's RMS (rad/s) and the low-passed
-    /// vertical acceleration's RMS (m/s^2).
+    /// The two gait measures: the band-passed pitch rate's RMS (rad/s) and the filtered
+    /// vertical acceleration's RMS (m/s^2; band-passed, or low-passed for the quick detector).
     pub fn levels(&self) -> [f64; 2] {
         self.levels
     }
