@@ -507,11 +507,15 @@ impl Face {
         self.top.z_m - base.mean_z_m()
     }
 
-    /// Whether a return beyond the face shows its top: lower than its top by a step (the beam
-    /// came down behind it), or farther by [`FACE_TOP_GAP_M`] (on its top, or past it; on a
-    /// wall the beam stays on the face).
-    fn topped_by(&self, p: &Point, min_step_m: f64) -> bool {
-        p.z_m < self.top.z_m - min_step_m || p.x_m > self.top.x_m + FACE_TOP_GAP_M
+    /// Whether a return beyond the face shows its top: farther by [`FACE_TOP_GAP_M`] (on its
+    /// top, or past it; on a wall the beam stays on the face), or lower than its top by a step
+    /// (the beam came down behind it) but not at the floor's height `floor_z_m`.
+    fn topped_by(&self, p: &Point, min_step_m: f64, floor_z_m: f64) -> bool {
+        let past = p.x_m > self.top.x_m + FACE_TOP_GAP_M;
+        // (Lower, but back at the floor's height short of the face: the beam came back down
+        // the face to the floor in front of it, which shows no top.)
+        let on_floor = libm::fabs(p.z_m - floor_z_m) < min_step_m;
+        past || (p.z_m < self.top.z_m - min_step_m && !on_floor)
     }
 
     /// The face's fit with the current segment `s`.
@@ -899,7 +903,10 @@ impl Discoverer {
         if let (Some(base), Some(face), Some(held)) = (self.base, self.face, self.held) {
             // The sweep ended on a return that broke away from a tall face past its top.
             let rise = face.rise_m(&base);
-            if self.outward() && rise > self.cfg.max_step_m && face.topped_by(&held, self.cfg.min_step_m) {
+            if self.outward()
+                && rise > self.cfg.max_step_m
+                && face.topped_by(&held, self.cfg.min_step_m, base.mean_z_m())
+            {
                 self.face_top_seen(base, rise, step, t_s, out);
             }
         }
@@ -1050,7 +1057,10 @@ impl Discoverer {
         // A face whose top is now in view: the beam jumped back down behind it, or past it.
         if let Some(face) = self.face {
             let rise = face.rise_m(&base);
-            if outward && rise > self.cfg.max_step_m && face.topped_by(&s.first, self.cfg.min_step_m) {
+            if outward
+                && rise > self.cfg.max_step_m
+                && face.topped_by(&s.first, self.cfg.min_step_m, base.mean_z_m())
+            {
                 self.face_top_seen(base, rise, step, t_s, out);
                 return;
             }
@@ -1163,6 +1173,16 @@ impl Discoverer {
             // edge between: a slope (a ramp, told once long enough), not a step. (It may start
             // above the floor's height where the floor took a ramp's first returns: then it
             // goes on from the floor's last return without a jump.)
+            return;
+        }
+        if libm::fabs(dz) < self.cfg.min_step_m
+            && self.face.is_some_and(|f| f.told.is_some() && f.rise_m(&base) > self.cfg.max_step_m)
+        {
+            // Back on the floor in front of a tall face already told (the beam came down it):
+            // more of the floor, no top.
+            let mut b = base;
+            b.absorb(&s);
+            self.base = Some(b);
             return;
         }
         let face = self.face.take();
@@ -1739,6 +1759,26 @@ mod tests {
         assert_eq!(final_class(&boxed), Some(HazardClass::Obstacle));
         let wall = [(0.0, 0.0), (1.7, 0.0), (1.7, 2.5)];
         assert_eq!(final_class(&wall), Some(HazardClass::Wall));
+    }
+
+    #[test]
+    fn a_wall_the_beam_comes_back_down_to_the_floor_in_front_of_is_still_a_wall() {
+        // Up a wall 2.5 m away to half a metre of its face, then back down by less than a
+        // reversal to the floor at its foot.
+        let ground = [(0.0, 0.0), (2.5, 0.0), (2.5, 3.0)];
+        let mut pitches: std::vec::Vec<f64> = (0..=46).map(|k| -70.0 + 1.25 * k as f64).collect();
+        pitches.extend((1..=22).map(|k| -12.5 - 0.5 * k as f64));
+        let mut t = tracker();
+        let mut d = Discoverer::new(DiscoverConfig { offset_forward_m: OFFSET_M, ..DiscoverConfig::DEFAULT });
+        let mut told = std::vec::Vec::new();
+        for (k, p) in pitches.iter().enumerate() {
+            let p = p.to_radians();
+            let mut s = RangeSample::new(k as f64 * 0.0625, 0.0).with_pitch(p);
+            s.range_m = cast(p, &ground);
+            let step = t.push(&s);
+            told.extend(d.push(&s, &step).iter().copied());
+        }
+        assert_eq!(classes(&told), [HazardClass::Wall], "{told:?}");
     }
 
     #[test]
