@@ -566,6 +566,12 @@ const MAX_DESCENT_STEPS: u32 = 8;
 const STRAY_FACE_M: f64 = 0.4;
 /// Points of the sweep kept to find where a face rises from.
 const TRAIL: usize = 8;
+/// Two returns of a glimpsed tread lie within this height of each other, metres, ...
+const TREAD_FLAT_M: f64 = 0.025;
+/// ... this far apart, metres, ...
+const TREAD_MIN_RUN_M: f64 = 0.03;
+/// ... and within this share of a rise of a whole number of rises up.
+const TREAD_TOLERANCE: f64 = 0.25;
 /// Consecutive points off the reference's level that split a segment.
 const SPLIT_POINTS: usize = 4;
 /// How far off the level they must be, metres.
@@ -1103,6 +1109,38 @@ impl Discoverer {
         self.face = Some(face);
     }
 
+    /// A tall face with a tread glimpsed part way up: two consecutive returns flat within
+    /// [`TREAD_FLAT_M`] at a whole number of a stair's rises above the reference, the face's
+    /// `rise_m` being a whole number more. Returns the step count.
+    fn glimpsed_treads(&self, base: &Surface, rise_m: f64) -> Option<u32> {
+        let level = base.mean_z_m();
+        let mut prev: Option<Point> = None;
+        let mut best: Option<(u32, f64)> = None;
+        for p in self.trail.iter().flatten() {
+            if let Some(q) = prev.filter(|q| q.index + 1 == p.index) {
+                let h = 0.5 * (p.z_m + q.z_m) - level;
+                let flat =
+                    libm::fabs(p.z_m - q.z_m) < TREAD_FLAT_M && libm::fabs(p.x_m - q.x_m) >= TREAD_MIN_RUN_M;
+                let inside = h > self.cfg.min_step_m && h < rise_m - self.cfg.min_step_m;
+                if flat && inside {
+                    for k in 2..=MAX_DESCENT_STEPS {
+                        let r = rise_m / k as f64;
+                        let j = libm::round(h / r);
+                        let off = libm::fabs(h / r - j);
+                        if STAIR_RISE_M.contains(&r) && j >= 1.0 && off <= TREAD_TOLERANCE {
+                            if best.is_none_or(|(_, o)| off < o) {
+                                best = Some((k, off));
+                            }
+                            break;
+                        }
+                    }
+                }
+            }
+            prev = Some(*p);
+        }
+        best.map(|(k, _)| k)
+    }
+
     /// The top of a face taller than a step came into view: an obstacle (a wall told before
     /// becomes one).
     fn face_top_seen(&mut self, base: Surface, rise: f64, step: &Step, t_s: f64, out: &mut Announcements) {
@@ -1115,8 +1153,29 @@ impl Discoverer {
             Some(_) => {}
             None => {
                 let edge = self.face_edge(&base);
-                let slot = self.announce(HazardClass::Obstacle, edge, Some(rise), None, step, t_s, rise, out);
-                face.told = slot.map(|k| (k, HazardClass::Obstacle));
+                // (Its top a whole number of rises above a tread glimpsed on the way: the second
+                // step of a stair whose first tread fell between samples but two.)
+                if let Some(k) = self.glimpsed_treads(&base, rise) {
+                    let slot = self.announce(
+                        HazardClass::StairsUp,
+                        edge,
+                        Some(rise / k as f64),
+                        None,
+                        step,
+                        t_s,
+                        rise,
+                        out,
+                    );
+                    if let Some(kn) = slot.and_then(|k| self.known[k].as_mut()) {
+                        kn.hazard.steps = Some(k);
+                        out.set_steps(kn.hazard.id, k);
+                    }
+                    face.told = slot.map(|k| (k, HazardClass::StairsUp));
+                } else {
+                    let slot =
+                        self.announce(HazardClass::Obstacle, edge, Some(rise), None, step, t_s, rise, out);
+                    face.told = slot.map(|k| (k, HazardClass::Obstacle));
+                }
             }
         }
         self.face = Some(face);
@@ -1779,6 +1838,14 @@ mod tests {
             told.extend(d.push(&s, &step).iter().copied());
         }
         assert_eq!(classes(&told), [HazardClass::Wall], "{told:?}");
+    }
+
+    #[test]
+    fn two_steps_whose_first_tread_two_returns_glimpse_are_a_stair_not_an_obstacle() {
+        let ground = [(0.0, 0.0), (1.5, 0.0), (1.5, 0.16), (1.8, 0.16), (1.8, 0.32), (8.0, 0.32)];
+        let told = sweep_ground(&ground, 2.0, 0.0625, -12.0);
+        assert_eq!(classes(&told), [HazardClass::StairsUp], "{told:?}");
+        assert_eq!(told[0].steps, Some(2), "{told:?}");
     }
 
     #[test]
