@@ -202,7 +202,10 @@ impl DiscoverConfig {
         min_level_extent_m: 0.08,
         min_level_points: 3,
         min_ramp_extent_m: 0.5,
-        min_ramp_rise_m: 0.04,
+        // 5 cm rather than 4 (`SEEDS=6 hazdiag tune`: bare floors walking with pitch only quiet
+        // in 88.9 / 91.7 to 90.3 / 94.4 %, first hazards right there 50.7 / 65.8 to 52.1 / 67.7
+        // %, the rest within 0.6 points; a ramp of 3 deg must then show over a metre).
+        min_ramp_rise_m: 0.05,
         max_stair_run_m: 0.6,
         stair_rise_tolerance: 0.35,
         same_hazard_m: 0.4,
