@@ -8,8 +8,10 @@
 //!   feature, decided at once, and the model is re-initialised from it.
 //! - [`DecisionRule::Confirm`] holds the first failing sample as a candidate and decides with the
 //!   next sample: if that one fits the old surface again, the candidate was a one-sample glitch
-//!   (a spurious return) and is dropped; if it fails too, the candidate is the feature (decided
-//!   one sample later) and the model restarts from the two new samples. With a pitch, the old
+//!   (a spurious return) and is dropped; if it fails too, or stays off the old surface on the
+//!   candidate's side by most of a deviation more than a tenth of the range (`held_off`: a
+//!   moving pivot's gate, widened while it coasted, may still take it), the candidate is the
+//!   feature (decided one sample later) and the model restarts from the two new samples. With a pitch, the old
 //!   surface's model is kept for a short while ([`TrackerConfig::return_window_s`]): a beam
 //!   that comes back across the edge before the new track is sure of its surface (a walking
 //!   hand's wobble, a turnaround) is the edge crossed back, and the old track goes on.
@@ -243,7 +245,8 @@ pub struct TrackerConfig {
     /// Probability that a sample on the tracked plane passes the gate (the paper's 0.99).
     pub gate_probability: f64,
     /// With [`DecisionRule::Confirm`], the gate the sample after a candidate must also fail for
-    /// the candidate to become a feature (a stricter one keeps chance pairs out).
+    /// the candidate to become a feature (a stricter one keeps chance pairs out), unless it
+    /// stays well off on the candidate's side (see the module doc).
     pub confirm_gate_probability: f64,
     /// Decision rule.
     pub rule: DecisionRule,
