@@ -1030,6 +1030,16 @@ impl Discoverer {
                 self.recent = [None; SPLIT_POINTS];
                 return;
             }
+            if libm::fabs(dz) < self.cfg.min_step_m
+                && self.face.is_some_and(|f| f.told.is_some() && f.rise_m(&base) > self.cfg.max_step_m)
+            {
+                // Back on the floor in front of a tall face already told (the beam came down it):
+                // more of the floor, no top; the face stays told.
+                let mut b = base;
+                b.absorb(&s);
+                self.base = Some(b);
+                return;
+            }
             self.level_after_reference(base, s, dz, step, t_s, out);
             return;
         }
@@ -1159,20 +1169,8 @@ impl Discoverer {
                 // (Its top a whole number of rises above a tread glimpsed on the way: the second
                 // step of a stair whose first tread fell between samples but two.)
                 if let Some(k) = self.glimpsed_treads(&base, rise) {
-                    let slot = self.announce(
-                        HazardClass::StairsUp,
-                        edge,
-                        Some(rise / k as f64),
-                        None,
-                        step,
-                        t_s,
-                        rise,
-                        out,
-                    );
-                    if let Some(kn) = slot.and_then(|k| self.known[k].as_mut()) {
-                        kn.hazard.steps = Some(k);
-                        out.set_steps(kn.hazard.id, k);
-                    }
+                    let slot =
+                        self.announce_stairs(HazardClass::StairsUp, edge, rise, k, step, t_s, rise, out);
                     face.told = slot.map(|k| (k, HazardClass::StairsUp));
                 } else {
                     let slot =
@@ -1235,16 +1233,6 @@ impl Discoverer {
             // edge between: a slope (a ramp, told once long enough), not a step. (It may start
             // above the floor's height where the floor took a ramp's first returns: then it
             // goes on from the floor's last return without a jump.)
-            return;
-        }
-        if libm::fabs(dz) < self.cfg.min_step_m
-            && self.face.is_some_and(|f| f.told.is_some() && f.rise_m(&base) > self.cfg.max_step_m)
-        {
-            // Back on the floor in front of a tall face already told (the beam came down it):
-            // more of the floor, no top.
-            let mut b = base;
-            b.absorb(&s);
-            self.base = Some(b);
             return;
         }
         let face = self.face.take();
@@ -1373,14 +1361,7 @@ impl Discoverer {
             }
         }
         if let Some(k) = treads {
-            let k = k as f64;
-            let slot =
-                self.announce(HazardClass::StairsDown, edge, Some(height / k), None, step, t_s, margin, out);
-            if let Some(kn) = slot.and_then(|k| self.known[k].as_mut()) {
-                kn.hazard.steps = Some(k as u32);
-                // As told, too (not only once refined).
-                out.set_steps(kn.hazard.id, k as u32);
-            }
+            self.announce_stairs(HazardClass::StairsDown, edge, height, k, step, t_s, margin, out);
             self.last_step = None;
             return;
         }
@@ -1431,6 +1412,29 @@ impl Discoverer {
         let slot = self.announce(class, edge, None, Some(user_slope), step, t_s, margin, out);
         // The level beyond the ramp is no new step: mark the change as told.
         self.face = slot.map(|k| Face { top: s.last, edge_x_m: edge, closed: None, told: Some((k, class)) });
+    }
+
+    /// Announce a stair of `steps` steps rising (or falling) `height_m` in all, its step count
+    /// set as told too (not only once refined). Returns its slot.
+    #[allow(clippy::too_many_arguments)]
+    fn announce_stairs(
+        &mut self,
+        class: HazardClass,
+        edge_x_m: f64,
+        height_m: f64,
+        steps: u32,
+        step: &Step,
+        t_s: f64,
+        margin: f64,
+        out: &mut Announcements,
+    ) -> Option<usize> {
+        let rise = height_m / steps as f64;
+        let slot = self.announce(class, edge_x_m, Some(rise), None, step, t_s, margin, out);
+        if let Some(kn) = slot.and_then(|k| self.known[k].as_mut()) {
+            kn.hazard.steps = Some(steps);
+            out.set_steps(kn.hazard.id, steps);
+        }
+        slot
     }
 
     /// Announce a hazard (or recognise one seen on an earlier sweep). Returns its slot.
@@ -1830,16 +1834,7 @@ mod tests {
         let ground = [(0.0, 0.0), (2.5, 0.0), (2.5, 3.0)];
         let mut pitches: std::vec::Vec<f64> = (0..=46).map(|k| -70.0 + 1.25 * k as f64).collect();
         pitches.extend((1..=22).map(|k| -12.5 - 0.5 * k as f64));
-        let mut t = tracker();
-        let mut d = Discoverer::new(DiscoverConfig { offset_forward_m: OFFSET_M, ..DiscoverConfig::DEFAULT });
-        let mut told = std::vec::Vec::new();
-        for (k, p) in pitches.iter().enumerate() {
-            let p = p.to_radians();
-            let mut s = RangeSample::new(k as f64 * 0.0625, 0.0).with_pitch(p);
-            s.range_m = cast(p, &ground);
-            let step = t.push(&s);
-            told.extend(d.push(&s, &step).iter().copied());
-        }
+        let told = sweep_pitches(&ground, &pitches, 0.0625, &[]);
         assert_eq!(classes(&told), [HazardClass::Wall], "{told:?}");
     }
 
@@ -1997,13 +1992,25 @@ mod tests {
         end_deg: f64,
         replaced: &[(usize, f64)],
     ) -> Vec<Hazard> {
+        let n = ((end_deg + 70.0) / step_deg) as usize;
+        let pitches: Vec<f64> = (0..=n).map(|k| -70.0 + step_deg * k as f64).collect();
+        sweep_pitches(ground, &pitches, dt_s, replaced)
+    }
+
+    /// A sweep over a ground profile through these pitches (degrees), `dt_s` apart, the ranges
+    /// of some samples replaced; the stream ends after the last.
+    fn sweep_pitches(
+        ground: &[(f64, f64)],
+        pitches_deg: &[f64],
+        dt_s: f64,
+        replaced: &[(usize, f64)],
+    ) -> Vec<Hazard> {
         let mut t = tracker();
         let mut d = Discoverer::new(DiscoverConfig { offset_forward_m: OFFSET_M, ..DiscoverConfig::DEFAULT });
         let mut out = std::vec::Vec::new();
-        let n = ((end_deg + 70.0) / step_deg) as usize;
         let mut last = None;
-        for k in 0..=n {
-            let p = (-70.0 + step_deg * k as f64).to_radians();
+        for (k, p) in pitches_deg.iter().enumerate() {
+            let p = p.to_radians();
             let mut s = RangeSample::new(k as f64 * dt_s, 0.0).with_pitch(p);
             s.range_m = replaced.iter().find(|r| r.0 == k).map(|r| r.1).or_else(|| cast(p, ground));
             let step = t.push(&s);

@@ -156,10 +156,7 @@ fn main() {
                 // Share right by sensor, speed and trajectory (sweeps with a hazard).
                 let mut by: std::collections::BTreeMap<String, (usize, usize)> = Default::default();
                 for m in mine.iter().filter(|m| m.first_truth().is_some()) {
-                    let h = m.first_truth().unwrap();
-                    let scene = generate_scene(m.run.class, m.run.run.split, m.run.run.seed).unwrap();
-                    let (profile, _, _) = m.run.run.simulate_in(scene).unwrap();
-                    let d = h.hazard.edge_x_m - profile.samples[h.reach_index].origin[0];
+                    let d = reach_distance_m(m).unwrap();
                     let bucket = if d < 3.0 {
                         "<3m"
                     } else if d < 3.5 {
@@ -187,11 +184,7 @@ fn main() {
             if verbose {
                 for m in &mine {
                     if !m.final_right() {
-                        let d = m.first_truth().map(|h| {
-                            let scene = generate_scene(m.run.class, m.run.run.split, m.run.run.seed).unwrap();
-                            let (profile, _, _) = m.run.run.simulate_in(scene).unwrap();
-                            h.hazard.edge_x_m - profile.samples[h.reach_index].origin[0]
-                        });
+                        let d = reach_distance_m(m);
                         println!(
                             "   seed {} at {:.2?} m {} {} {:?} {} told {:?}",
                             m.run.run.seed,
@@ -219,6 +212,15 @@ fn main() {
 }
 
 /// Print one run's hazards and samples (`SEED=n [HAND=trace|gait] [HELD=1] [PITCH=1] hazdiag`).
+/// The first hazard's edge distance from the wrist when the beam first reached it, metres (the
+/// sweep simulated again).
+fn reach_distance_m(m: &HazardScore) -> Option<f64> {
+    let h = m.first_truth()?;
+    let scene = generate_scene(m.run.class, m.run.run.split, m.run.run.seed).unwrap();
+    let (profile, _, _) = m.run.run.simulate_in(scene).unwrap();
+    Some(h.hazard.edge_x_m - profile.samples[h.reach_index].origin[0])
+}
+
 fn dump(seed: u64, hand: HandClass) {
     let runs = hazard_suite(
         hand,
