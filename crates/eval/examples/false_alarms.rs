@@ -16,6 +16,7 @@ fn main() {
     let hand = match std::env::var("HAND").as_deref() {
         Ok("gait") => HandClass::WalkGait,
         Ok("real") => HandClass::Real,
+        Ok("paper") => HandClass::Paper,
         _ => HandClass::WalkTrace,
     };
     let model = match std::env::var("DET").as_deref() {
@@ -26,13 +27,17 @@ fn main() {
     let misses = std::env::var("MISSES").is_ok();
     let gate = 0.985;
     let gate_nis = vcane_core::track::stats::chi2_1dof_threshold(gate);
-    let sensors = [SensorClass::Camera15, SensorClass::Camera30, SensorClass::Lidar100];
+    let sensors = match hand {
+        HandClass::Paper => vec![SensorClass::Camera15],
+        _ => vec![SensorClass::Camera15, SensorClass::Camera30, SensorClass::Lidar100],
+    };
     let (mut runs, mut false_alarms, mut first, mut far, mut cusum) = (0u32, 0u32, 0u32, 0u32, 0u32);
     let mut walk_share = (0usize, 0usize);
     let mut gait_share = (0usize, 0usize);
     let mut by_time = [(0usize, 0usize); 6];
     let mut per_sensor: std::collections::BTreeMap<String, (usize, usize)> = Default::default();
-    for run in suite(hand, Split::Tune, &[20.0, 45.0], &sensors, 2) {
+    let (omegas, seeds) = if hand == HandClass::Paper { (vec![7.0], 6) } else { (vec![20.0, 45.0], 2) };
+    for run in suite(hand, Split::Tune, &omegas, &sensors, seeds) {
         let sensor = run.sensor;
         let (p, drawn) = run.simulate().expect("the suite simulates");
         let samples = p.measured();

@@ -11,7 +11,10 @@
 //!   (a spurious return) and is dropped; if it fails too, or stays off the old surface on the
 //!   candidate's side by most of a deviation more than a tenth of the range (`held_off`: a
 //!   moving pivot's gate, widened while it coasted, may still take it), the candidate is the
-//!   feature (decided one sample later) and the model restarts from the two new samples. With a pitch, the old
+//!   feature (decided one sample later) and the model restarts from the two new samples. A
+//!   return the old surface cannot predict at all (with a pitch, beyond a floor's horizon, on
+//!   a track of at least six samples) fails it without bound: it confirms a candidate before
+//!   it, or becomes the candidate itself (`off_plane`). With a pitch, the old
 //!   surface's model is kept for a short while ([`TrackerConfig::return_window_s`]): a beam
 //!   that comes back across the edge before the new track is sure of its surface (a walking
 //!   hand's wobble, a turnaround) is the edge crossed back, and the old track goes on.
@@ -286,6 +289,10 @@ const HELD_OFF_SHARE: f64 = 0.7;
 /// are 5 %: at 0.05 or 0.08 pitch only walking gained a point more but 0.02-0.1 more false a
 /// sweep; at 0.12 a point less).
 const HELD_OFF_JUMP: f64 = 0.1;
+
+/// Accepted samples a track needs before a return it cannot predict counts as another
+/// surface's: a track just started on a spurious return predicts nonsense.
+const OFF_PLANE_MIN_SAMPLES: usize = 6;
 
 /// The old surface's track after a feature (see [`TrackerConfig::return_window_s`]).
 #[derive(Clone, Copy, Debug)]
@@ -573,6 +580,39 @@ impl<M: PlaneModel + Clone> Tracker<M> {
         self.history.push(c);
     }
 
+    /// A return where the surface's model cannot predict one (the beam leaves its plane, as
+    /// over a floor's horizon): the return comes from another surface. Under the confirmation
+    /// rule a candidate before it is thereby confirmed, held off without bound; with none, this
+    /// sample becomes the candidate, confirmed by the next one that the surface cannot take.
+    fn off_plane(&mut self, mut step: Step, this: Candidate) -> Step {
+        step.status = Status::Initialising;
+        // Without a pitch there is no horizon: a range-only model fails to predict for want of
+        // a fit.
+        let horizon = this.pitch_rad.is_some() && self.history.next >= OFF_PLANE_MIN_SAMPLES;
+        if self.cfg.rule != DecisionRule::Confirm || !horizon {
+            self.restart([this]);
+            return step;
+        }
+        let Some(c) = self.pending.take() else {
+            self.model.coast();
+            self.pending = Some(this);
+            step.status = Status::Candidate;
+            return step;
+        };
+        // Beyond the plane's horizon the old surface lies infinitely far: the new one is nearer.
+        let kind = if c.innovation_m == 0.0 {
+            FeatureKind::JumpNearer
+        } else {
+            kind_first_failure(c.innovation_m, c.predicted_m)
+        };
+        if self.reportable(&c) {
+            step.feature = Some(feature(&c, this.index, this.t_s, kind));
+            step.status = Status::Decided;
+        }
+        self.restart([c, this]);
+        step
+    }
+
     /// Whether an edge at this candidate is within the range where features are reported.
     fn reportable(&self, c: &Candidate) -> bool {
         c.z_m.min(c.predicted_m) <= self.cfg.max_feature_range_m
@@ -649,10 +689,7 @@ impl<M: PlaneModel + Clone> Tracker<M> {
             if self.is_return(old, None) {
                 return self.returned(step, &mut this, old, None);
             }
-            // The model cannot predict here (the beam leaves the plane): start again.
-            self.restart([this]);
-            step.status = Status::Initialising;
-            return step;
+            return self.off_plane(step, this);
         };
         let nu = z - pred.range_m;
         let r_lag = r + rate.map_or(0.0, |rate| self.lag.variance_m2(pred.slope_m_rad, rate));

@@ -94,6 +94,31 @@ fn a_deviation_held_on_the_next_sample_is_an_edge_though_the_wide_gate_takes_it(
     assert!(run(&glitch).is_empty());
 }
 
+/// A floor 1 m below swept up past its horizon onto a wall 5 m ahead, the wall's first return
+/// the last below the horizon: the floor cannot even predict the next one.
+#[test]
+fn a_return_beyond_the_floors_horizon_confirms_the_candidate_before_it() {
+    let wall_m = 5.0;
+    let pitches_deg = [-40.0, -35.0, -30.0, -25.0, -20.0, -16.0, -13.0, -5.0, 2.0, 5.0, 8.0];
+    let samples: Vec<RangeSample> = pitches_deg
+        .iter()
+        .enumerate()
+        .map(|(i, &deg)| {
+            let th = f64::to_radians(deg);
+            let floor = if th < 0.0 { -1.0 / libm::sin(th) } else { f64::INFINITY };
+            RangeSample::new(i as f64 * 0.05, floor.min(wall_m / libm::cos(th))).with_pitch(th)
+        })
+        .collect();
+    let mut t = Tracker::new(KnownAngle::new(0.0, 0.0, 0.0, 0.0), cfg(DecisionRule::Confirm));
+    let found: Vec<Feature> = samples.iter().filter_map(|s| t.push(s).feature).collect();
+    assert_eq!(found.len(), 1, "{found:?}");
+    assert_eq!((found[0].index, found[0].decided_index), (7, 8));
+    assert_eq!(found[0].kind, FeatureKind::JumpNearer);
+    // A track only just started (on two returns) may not see its horizon yet.
+    let mut young = Tracker::new(KnownAngle::new(0.0, 0.0, 0.0, 0.0), cfg(DecisionRule::Confirm));
+    assert!(samples[5..].iter().all(|s| young.push(s).feature.is_none()));
+}
+
 #[test]
 fn gamma_free_finds_a_drop_off_as_a_jump_farther() {
     // Constant-rate pivot over a floor 1 m below that drops by 20 cm at x = 1.5 m.
