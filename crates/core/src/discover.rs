@@ -24,7 +24,9 @@
 //!   found inside one floor is dropped here);
 //! - a steep surface rising more than [`DiscoverConfig::max_step_m`] above the reference is an
 //!   `obstacle` when its top is seen (a level top, or a jump back down) and a `wall` when it rises
-//!   past [`DiscoverConfig::wall_rise_m`] or the sweep ends on it;
+//!   past [`DiscoverConfig::wall_rise_m`] or the sweep leaves it (ends on it, or the beam turns
+//!   back down it to the floor in front); a face of a step's height left so, its top unseen, is
+//!   `unknown` (a step or a wall), told again as what it is when a later look shows its top;
 //! - a long surface sloped between [`DiscoverConfig::level_slope_rad`] and
 //!   [`DiscoverConfig::max_ramp_slope_rad`] is a `ramp_up` or `ramp_down`.
 //!
@@ -919,14 +921,11 @@ impl Discoverer {
                 self.face_top_seen(base, rise, step, t_s, out);
             }
         }
-        if let (Some(base), Some(face)) = (self.base, self.face) {
-            let rise = face.rise_m(&base);
-            if face.told.is_none() && self.outward() && rise >= self.cfg.min_step_m {
-                // Taller than a step: a wall; a step's height without its top: unknown.
-                let class = if rise > self.cfg.max_step_m { HazardClass::Wall } else { HazardClass::Unknown };
-                let edge = self.face_edge(&base);
-                self.announce(class, edge, Some(rise), None, step, t_s, rise, out);
-            }
+        if let (Some(base), Some(face)) = (self.base, self.face)
+            && face.told.is_none()
+            && self.outward()
+        {
+            self.face_without_top(&base, face.rise_m(&base), step, t_s, out);
         }
         self.base = None;
         self.face = None;
@@ -937,6 +936,23 @@ impl Discoverer {
         self.held = None;
         self.trail = [None; TRAIL];
         self.sweep += 1;
+    }
+
+    /// A face the sweep left (it ended, or the beam turned back down it) without seeing its
+    /// top: taller than a step, a wall; a step's height, unknown (a step or a wall).
+    fn face_without_top(
+        &mut self,
+        base: &Surface,
+        rise: f64,
+        step: &Step,
+        t_s: f64,
+        out: &mut Announcements,
+    ) {
+        if rise >= self.cfg.min_step_m {
+            let class = if rise > self.cfg.max_step_m { HazardClass::Wall } else { HazardClass::Unknown };
+            let edge = self.face_edge(base);
+            self.announce(class, edge, Some(rise), None, step, t_s, rise, out);
+        }
     }
 
     /// The tracker ended a segment: it becomes a surface of the sweep.
@@ -1235,6 +1251,17 @@ impl Discoverer {
             // goes on from the floor's last return without a jump.)
             return;
         }
+        if let Some(f) = self.face.filter(|f| f.told.is_none() && f.closed.is_some_and(|c| c.n >= 3))
+            && libm::fabs(dz) < self.cfg.min_step_m
+            && s.x_max <= f.top.x_m
+        {
+            // Back on the floor in front of a face whose top it never reached: the beam turned
+            // back down the face, as if the sweep had ended on it.
+            self.face_without_top(&base, f.rise_m(&base), step, t_s, out);
+            self.face = None;
+            self.base = Some(s);
+            return;
+        }
         let face = self.face.take();
         let face_rise = face.map(|f| f.rise_m(&base));
         self.base = Some(s);
@@ -1470,6 +1497,16 @@ impl Discoverer {
         });
         if let Some(k) = same {
             let kn = self.known[k].as_mut()?;
+            if kn.hazard.class == HazardClass::Unknown && class != HazardClass::Unknown {
+                // What an earlier look could not tell, this one shows: told again, same id.
+                kn.hazard.class = class;
+                kn.hazard.height_m = height_m;
+                kn.hazard.slope_rad = slope_rad;
+                let mut h = kn.hazard;
+                h.decided_index = step.index;
+                h.decided_t_s = t_s;
+                out.push(h);
+            }
             kn.hazard.sightings += 1;
             kn.hazard.confidence = 1.0 - (1.0 - kn.hazard.confidence) * (1.0 - confidence);
             kn.hazard.distance_m = distance_m;
@@ -1836,6 +1873,34 @@ mod tests {
         pitches.extend((1..=22).map(|k| -12.5 - 0.5 * k as f64));
         let told = sweep_pitches(&ground, &pitches, 0.0625, &[]);
         assert_eq!(classes(&told), [HazardClass::Wall], "{told:?}");
+    }
+
+    /// Pitches up from -70 deg to `top_deg` in 1.25 deg steps, then down by less than a
+    /// reversal in 0.5 deg steps.
+    fn up_then_back(top_deg: f64) -> std::vec::Vec<f64> {
+        let n = ((top_deg + 70.0) / 1.25) as usize;
+        let mut pitches: std::vec::Vec<f64> = (0..=n).map(|k| -70.0 + 1.25 * k as f64).collect();
+        let top = pitches[n];
+        pitches.extend((1..=20).map(|k| top - 0.5 * k as f64));
+        pitches
+    }
+
+    #[test]
+    fn a_face_the_beam_turns_back_down_short_of_its_top_is_unknown_until_its_top_shows() {
+        // Up 20 cm of a wall 2.5 m away (a beam 0.8 m below the wrist there) and back down to
+        // the floor in front of it: a step or a wall.
+        let wall = [(0.0, 0.0), (2.5, 0.0), (2.5, 3.0)];
+        let told = sweep_pitches(&wall, &up_then_back(-17.5), 0.0625, &[]);
+        assert_eq!(classes(&told), [HazardClass::Unknown], "{told:?}");
+        assert!((told[0].distance_m - 2.5).abs() < 0.1, "{told:?}");
+        // The same look at a 20 cm step, then on up over its tread: the step, same hazard.
+        let step = [(0.0, 0.0), (2.5, 0.0), (2.5, 0.2), (12.0, 0.2)];
+        let mut pitches = up_then_back(-17.5);
+        let low = *pitches.last().unwrap();
+        pitches.extend((1..=30).map(|k| low + 0.5 * k as f64));
+        let told = sweep_pitches(&step, &pitches, 0.0625, &[]);
+        assert_eq!(classes(&told), [HazardClass::Unknown, HazardClass::StepUp], "{told:?}");
+        assert_eq!(told[0].id, told[1].id, "{told:?}");
     }
 
     #[test]

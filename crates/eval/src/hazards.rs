@@ -526,7 +526,9 @@ pub fn report(scores: &[HazardScore], hands: &[HandClass], inputs: &[Input]) -> 
         md += &"---|".repeat(cols.len());
         md += "\n";
         let mut rows: Vec<&str> = vec!["floor"];
-        rows.extend(HazardClass::ALL.iter().filter(|&&c| c != HazardClass::Unknown).map(|c| c.name()));
+        // Every class, "unknown" too: a face whose top the sweep never saw, seen no higher
+        // than a step (`seen_hazards`).
+        rows.extend(HazardClass::ALL.iter().map(|c| c.name()));
         for r in rows {
             md += &format!("| {r} |");
             for c in &cols {

@@ -240,10 +240,24 @@ pub fn seen_hazards(scene: &Scene, profile: &Profile) -> Vec<SeenHazard> {
                 hazard.run_m = None;
             }
         }
-        if h.class == HazardClass::Obstacle {
-            let top = h.top_segment.unwrap_or(usize::MAX);
-            if !profile.samples.iter().any(|s| hit(s).is_some_and(|g| g >= top)) {
-                hazard.class = HazardClass::Wall;
+        let top = h.top_segment.unwrap_or(usize::MAX);
+        let top_seen = profile.samples.iter().any(|s| hit(s).is_some_and(|g| g >= top));
+        if h.class == HazardClass::Obstacle && !top_seen {
+            hazard.class = HazardClass::Wall;
+        }
+        if matches!(hazard.class, HazardClass::StepUp | HazardClass::Wall) && !top_seen {
+            // A face whose top stayed out of view, seen no higher than a step's rise: a step
+            // or a wall, which the sweep cannot tell apart.
+            let faces = h.first_segment..top.min(h.end_segment);
+            let foot_m = scene.segments[h.first_segment].from[1];
+            let seen_m = profile
+                .samples
+                .iter()
+                .filter(|s| hit(s).is_some_and(|g| faces.contains(&g)))
+                .filter_map(|s| s.true_range_m.map(|r| s.origin[1] + r * s.true_pitch_rad.sin() - foot_m))
+                .fold(0.0, f64::max);
+            if seen_m <= MAX_STEP_M {
+                hazard.class = HazardClass::Unknown;
             }
         }
         out.push(SeenHazard { hazard, reach_index: first.index, reach_t_s: first.t_s });
@@ -255,6 +269,7 @@ pub fn seen_hazards(scene: &Scene, profile: &Profile) -> Vec<SeenHazard> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::SimSample;
     use crate::library;
 
     fn classes(name: &str) -> Vec<(&'static str, f64)> {
@@ -275,5 +290,50 @@ mod tests {
         assert_eq!(s.steps, Some(5));
         assert!((s.run_m.unwrap() - 0.28).abs() < 1e-9);
         assert!((s.height_m.unwrap() - 0.17).abs() < 1e-9);
+    }
+
+    /// A profile of returns from a sensor 1 m above the floor at x = 0 on the given
+    /// (segment, x, z) points.
+    fn looks(points: &[(usize, f64, f64)]) -> Profile {
+        let samples = points
+            .iter()
+            .enumerate()
+            .map(|(i, &(segment, x, z))| {
+                let (dx, dz) = (x, z - 1.0);
+                let range = dx.hypot(dz);
+                SimSample {
+                    index: i,
+                    t_s: i as f64 * 0.05,
+                    true_pitch_rad: dz.atan2(dx),
+                    origin: [0.0, 1.0],
+                    true_range_m: Some(range),
+                    segment: Some(segment),
+                    incidence_rad: Some(0.5),
+                    measured: vcane_core::RangeSample::new(i as f64 * 0.05, range),
+                }
+            })
+            .collect();
+        Profile { samples, transitions: Vec::new() }
+    }
+
+    fn seen_classes(name: &str, points: &[(usize, f64, f64)]) -> Vec<&'static str> {
+        let scene = library::builtin(name).unwrap();
+        seen_hazards(&scene, &looks(points)).iter().map(|h| h.hazard.class.name()).collect()
+    }
+
+    #[test]
+    fn a_face_seen_no_higher_than_a_step_without_its_top_is_unknown() {
+        let floor = [(0, 1.0, 0.0), (0, 1.5, 0.0)];
+        // The wall 2 m ahead, seen 20 cm up: a step or a wall.
+        let low = [&floor[..], &[(1, 2.0, 0.05), (1, 2.0, 0.2)]].concat();
+        assert_eq!(seen_classes("wall", &low), ["unknown"]);
+        // Seen 50 cm up: taller than any step.
+        let high = [&low[..], &[(1, 2.0, 0.5)]].concat();
+        assert_eq!(seen_classes("wall", &high), ["wall"]);
+        // The 18 cm step's riser alone, then its tread.
+        let riser = [(0, 1.0, 0.0), (1, 1.5, 0.1)];
+        assert_eq!(seen_classes("step-up", &riser), ["unknown"]);
+        let tread = [&riser[..], &[(2, 1.8, 0.18)]].concat();
+        assert_eq!(seen_classes("step-up", &tread), ["step_up"]);
     }
 }
