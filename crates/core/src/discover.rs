@@ -1331,8 +1331,9 @@ impl Discoverer {
             let walk_slack =
                 if self.gait.walking() { WALK_SPEED_ERROR_M_S * (t_s - m.t_s).max(0.0) } else { 0.0 };
             let max_run = self.cfg.max_stair_run_m + walk_slack;
-            // On the way back over a step told on the way out, it is that step seen again.
-            let back_over = !outward && m.outward;
+            // Over a step told the other way (back over it, or out again after that), it is
+            // that step seen again.
+            let back_over = outward != m.outward;
             if similar && !back_over && (min_run..=max_run).contains(&run) && m.rise_m * height > 0.0 {
                 let stairs = if height > 0.0 { HazardClass::StairsUp } else { HazardClass::StairsDown };
                 let steps = m.steps + k as u32;
@@ -1901,6 +1902,18 @@ mod tests {
         let told = sweep_pitches(&step, &pitches, 0.0625, &[]);
         assert_eq!(classes(&told), [HazardClass::Unknown, HazardClass::StepUp], "{told:?}");
         assert_eq!(told[0].id, told[1].id, "{told:?}");
+    }
+
+    #[test]
+    fn a_step_down_the_beam_crosses_out_back_and_out_again_is_one_step() {
+        // A 18 cm drop 1.6 m ahead (32 deg down): out past it, back in over it by less than a
+        // reversal, and out over it again.
+        let ground = [(0.0, 0.0), (1.6, 0.0), (1.6, -0.18), (12.0, -0.18)];
+        let mut pitches: std::vec::Vec<f64> = (0..=36).map(|k| -70.0 + 1.25 * k as f64).collect();
+        pitches.extend((1..=20).map(|k| -25.0 - 0.5 * k as f64));
+        pitches.extend((1..=20).map(|k| -35.0 + 0.5 * k as f64));
+        let told = sweep_pitches(&ground, &pitches, 0.0625, &[]);
+        assert_eq!(classes(&told), [HazardClass::StepDown], "{told:?}");
     }
 
     #[test]
