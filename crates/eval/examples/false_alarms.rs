@@ -1,7 +1,9 @@
 //! Where a moving-pivot tracker's false features fall, on the tuning split only:
 //! `cargo run --release -p vcane-eval --example false_alarms` (`HAND=gait` for the parametric
-//! gait model instead of the real traces, `HAND=real` for the standing hand, `DET=pg` for pitch only, `DET=ro` for range only, `MISSES=1` to list the missed
-//! hazards instead, `DUMP=1` for the samples around each false feature or miss). One line per
+//! gait model instead of the real traces, `HAND=real` for the standing hand, `HAND=paper` for
+//! the paper's conditions (15 Hz, 7 deg/s, 6 seeds), `DET=pg` for pitch only, `DET=ro` for range
+//! only, `MISSES=1` to list the missed hazards instead, `DUMP=1` for the samples around each
+//! false feature or miss). One line per
 //! false feature (trace, sensor, scene, seed, sample, whether it came before the sweep's first
 //! true transition, the true range and incidence there, the feature), then the counts: how many
 //! came before the first transition (on the floor the sweep starts on), how many beyond 2.5 m,
