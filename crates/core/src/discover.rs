@@ -1503,10 +1503,7 @@ impl Discoverer {
                 kn.hazard.class = class;
                 kn.hazard.height_m = height_m;
                 kn.hazard.slope_rad = slope_rad;
-                let mut h = kn.hazard;
-                h.decided_index = step.index;
-                h.decided_t_s = t_s;
-                out.push(h);
+                out.push(retold(kn.hazard, step, t_s));
             }
             kn.hazard.sightings += 1;
             kn.hazard.confidence = 1.0 - (1.0 - kn.hazard.confidence) * (1.0 - confidence);
@@ -1571,13 +1568,15 @@ impl Discoverer {
                 kn.hazard.run_m = run_m;
             }
             if tell && changed {
-                let mut h = kn.hazard;
-                h.decided_index = step.index;
-                h.decided_t_s = t_s;
-                out.push(h);
+                out.push(retold(kn.hazard, step, t_s));
             }
         }
     }
+}
+
+/// A known hazard told again, decided at this step.
+fn retold(h: Hazard, step: &Step, t_s: f64) -> Hazard {
+    Hazard { decided_index: step.index, decided_t_s: t_s, ..h }
 }
 
 /// The highest point of a surface seen so far (its last for a rising face).
@@ -1865,25 +1864,23 @@ mod tests {
         assert_eq!(final_class(&wall), Some(HazardClass::Wall));
     }
 
+    /// Pitches up from -70 deg to `top_deg` in 1.25 deg steps, then `back` 0.5 deg steps down
+    /// (less than a reversal).
+    fn up_then_back(top_deg: f64, back: usize) -> std::vec::Vec<f64> {
+        let n = ((top_deg + 70.0) / 1.25) as usize;
+        let mut pitches: std::vec::Vec<f64> = (0..=n).map(|k| -70.0 + 1.25 * k as f64).collect();
+        let top = pitches[n];
+        pitches.extend((1..=back).map(|k| top - 0.5 * k as f64));
+        pitches
+    }
+
     #[test]
     fn a_wall_the_beam_comes_back_down_to_the_floor_in_front_of_is_still_a_wall() {
         // Up a wall 2.5 m away to half a metre of its face, then back down by less than a
         // reversal to the floor at its foot.
         let ground = [(0.0, 0.0), (2.5, 0.0), (2.5, 3.0)];
-        let mut pitches: std::vec::Vec<f64> = (0..=46).map(|k| -70.0 + 1.25 * k as f64).collect();
-        pitches.extend((1..=22).map(|k| -12.5 - 0.5 * k as f64));
-        let told = sweep_pitches(&ground, &pitches, 0.0625, &[]);
+        let told = sweep_pitches(&ground, &up_then_back(-12.5, 22), 0.0625, &[]);
         assert_eq!(classes(&told), [HazardClass::Wall], "{told:?}");
-    }
-
-    /// Pitches up from -70 deg to `top_deg` in 1.25 deg steps, then down by less than a
-    /// reversal in 0.5 deg steps.
-    fn up_then_back(top_deg: f64) -> std::vec::Vec<f64> {
-        let n = ((top_deg + 70.0) / 1.25) as usize;
-        let mut pitches: std::vec::Vec<f64> = (0..=n).map(|k| -70.0 + 1.25 * k as f64).collect();
-        let top = pitches[n];
-        pitches.extend((1..=20).map(|k| top - 0.5 * k as f64));
-        pitches
     }
 
     #[test]
@@ -1891,12 +1888,12 @@ mod tests {
         // Up 20 cm of a wall 2.5 m away (a beam 0.8 m below the wrist there) and back down to
         // the floor in front of it: a step or a wall.
         let wall = [(0.0, 0.0), (2.5, 0.0), (2.5, 3.0)];
-        let told = sweep_pitches(&wall, &up_then_back(-17.5), 0.0625, &[]);
+        let told = sweep_pitches(&wall, &up_then_back(-17.5, 20), 0.0625, &[]);
         assert_eq!(classes(&told), [HazardClass::Unknown], "{told:?}");
         assert!((told[0].distance_m - 2.5).abs() < 0.1, "{told:?}");
         // The same look at a 20 cm step, then on up over its tread: the step, same hazard.
         let step = [(0.0, 0.0), (2.5, 0.0), (2.5, 0.2), (12.0, 0.2)];
-        let mut pitches = up_then_back(-17.5);
+        let mut pitches = up_then_back(-17.5, 20);
         let low = *pitches.last().unwrap();
         pitches.extend((1..=30).map(|k| low + 0.5 * k as f64));
         let told = sweep_pitches(&step, &pitches, 0.0625, &[]);
@@ -1909,8 +1906,7 @@ mod tests {
         // A 18 cm drop 1.6 m ahead (32 deg down): out past it, back in over it by less than a
         // reversal, and out over it again.
         let ground = [(0.0, 0.0), (1.6, 0.0), (1.6, -0.18), (12.0, -0.18)];
-        let mut pitches: std::vec::Vec<f64> = (0..=36).map(|k| -70.0 + 1.25 * k as f64).collect();
-        pitches.extend((1..=20).map(|k| -25.0 - 0.5 * k as f64));
+        let mut pitches = up_then_back(-25.0, 20);
         pitches.extend((1..=20).map(|k| -35.0 + 0.5 * k as f64));
         let told = sweep_pitches(&ground, &pitches, 0.0625, &[]);
         assert_eq!(classes(&told), [HazardClass::StepDown], "{told:?}");
