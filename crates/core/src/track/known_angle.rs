@@ -11,13 +11,15 @@ use nalgebra::{Matrix2, Vector2};
 
 use super::{PlaneModel, Prediction};
 
-/// The last prediction: pitch, its sine and cosine, gradient and predicted range.
+/// The last prediction: pitch, its sine and cosine, gradient, predicted range and the
+/// plane's covariance there.
 #[derive(Clone, Copy, Debug, PartialEq)]
 struct Pending {
     theta: f64,
     sin_cos: (f64, f64),
     grad: Vector2<f64>,
     h: f64,
+    p: Matrix2<f64>,
 }
 
 /// EKF on the plane parameters `(alpha, beta)`.
@@ -129,27 +131,35 @@ impl PlaneModel for KnownAngle {
         let theta = pitch_rad?;
         let sin_cos = libm::sincos(theta);
         let (h, grad, dtheta) = self.observe(sin_cos)?;
+        // The plane's random walk from where it was last fitted to here (a coasted sample adds
+        // nothing: the surface's departure from the plane depends on where the beam meets it,
+        // not on the way the beam went).
         let q = self.plane_noise * self.plane_noise * (theta - self.last_theta).abs() * self.x.norm_squared();
-        self.p += Matrix2::identity() * q;
-        let var = (grad.transpose() * self.p * grad)[0]
-            + dtheta * dtheta * self.pitch_sigma_rad * self.pitch_sigma_rad;
-        self.pending = Some(Pending { theta, sin_cos, grad, h });
+        let p = self.p + Matrix2::identity() * q;
+        let var =
+            (grad.transpose() * p * grad)[0] + dtheta * dtheta * self.pitch_sigma_rad * self.pitch_sigma_rad;
+        self.pending = Some(Pending { theta, sin_cos, grad, h, p });
         Some(Prediction { range_m: h, variance_m2: var, slope_m_rad: dtheta })
     }
 
     fn correct(&mut self, z_m: f64, r_m2: f64) -> f64 {
-        let Some(Pending { theta, sin_cos, grad, h }) = self.pending.take() else { return z_m };
-        let ph = self.p * grad;
+        let Some(Pending { theta, sin_cos, grad, h, p }) = self.pending.take() else { return z_m };
+        let ph = p * grad;
         let s = grad.dot(&ph) + r_m2;
         let k = ph / s;
         self.x += k * (z_m - h);
-        let p = self.p - k * ph.transpose();
+        let p = p - k * ph.transpose();
         self.p = 0.5 * (p + p.transpose());
         self.last_theta = theta;
         self.observe(sin_cos).map_or(z_m, |o| o.0)
     }
 
     fn coast(&mut self) {
+        self.pending = None;
+    }
+
+    fn pass(&mut self, _pitch_rad: Option<f64>) {
+        // A prediction changes nothing but the pending one: there is nothing to advance.
         self.pending = None;
     }
 }
@@ -181,6 +191,24 @@ mod tests {
             assert!((p.range_m - floor_range(h, a, b, th)).abs() < 1e-9, "{th}");
             m.coast();
         }
+    }
+
+    #[test]
+    fn a_coasted_prediction_leaves_the_planes_doubt_as_it_was() {
+        let (h, a, b) = (1.0, 0.13, 0.03);
+        let mut m = KnownAngle::new(a, b, 0.01, 0.0);
+        m.init(Some(-1.0), floor_range(h, a, b, -1.0), 1e-6);
+        m.init(Some(-0.95), floor_range(h, a, b, -0.95), 1e-6);
+        let first = m.predict(Some(-0.7)).unwrap().variance_m2;
+        m.coast();
+        for th in [-0.9, -0.8, -0.75] {
+            let _ = m.predict(Some(th));
+            m.coast();
+        }
+        m.pass(Some(-0.72));
+        // The plane's random walk reaches -0.7 from where it was fitted, however many samples
+        // were coasted on the way.
+        assert_eq!(m.predict(Some(-0.7)).unwrap().variance_m2, first);
     }
 
     #[test]

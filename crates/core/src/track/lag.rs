@@ -37,8 +37,9 @@ pub struct LagEstimate {
     var_s2: f64,
     last: Option<(f64, f64)>,
     learned_t_s: Option<f64>,
-    /// The pitch rates of the current track's accepted samples: sum and count.
-    track_rate: (f64, u32),
+    /// The pitch rates of the current track's accepted samples: sum, count and mean (kept, not
+    /// divided out for each prediction).
+    track_rate: (f64, u32, f64),
 }
 
 impl Default for LagEstimate {
@@ -48,7 +49,7 @@ impl Default for LagEstimate {
             var_s2: PRIOR_SIGMA_S * PRIOR_SIGMA_S,
             last: None,
             learned_t_s: None,
-            track_rate: (0.0, 0),
+            track_rate: (0.0, 0, 0.0),
         }
     }
 }
@@ -70,7 +71,7 @@ impl LagEstimate {
 
     /// A new track starts: its plane has absorbed none of the lag yet.
     pub fn new_track(&mut self) {
-        self.track_rate = (0.0, 0);
+        self.track_rate = (0.0, 0, 0.0);
     }
 
     /// The variance the lag's remaining uncertainty adds to a prediction with this slope
@@ -85,8 +86,8 @@ impl LagEstimate {
     /// `slope * (rate - the track's mean rate)`: how the lag's error shows in the range.
     fn regressor(&self, slope_m_rad: f64, rate_rad_s: f64) -> f64 {
         match self.track_rate {
-            (_, 0) => 0.0,
-            (sum, n) => slope_m_rad * (rate_rad_s - sum / f64::from(n)),
+            (_, 0, _) => 0.0,
+            (_, _, mean) => slope_m_rad * (rate_rad_s - mean),
         }
     }
 
@@ -95,8 +96,8 @@ impl LagEstimate {
     /// [`LagEstimate::variance_m2`]) and the prediction's slope against the pitch.
     pub fn accept(&mut self, t_s: f64, rate_rad_s: f64, teach: Option<(f64, f64, f64)>) {
         let phi = teach.map(|(_, _, slope)| self.regressor(slope, rate_rad_s));
-        let (sum, n) = self.track_rate;
-        self.track_rate = (sum + rate_rad_s, n + 1);
+        let (sum, n, _) = self.track_rate;
+        self.track_rate = (sum + rate_rad_s, n + 1, (sum + rate_rad_s) / f64::from(n + 1));
         let (Some((nu_m, s_m2, _)), Some(phi)) = (teach, phi) else { return };
         if let Some(t0) = self.learned_t_s {
             let dt = (t_s - t0).max(0.0);

@@ -69,6 +69,14 @@ pub trait PlaneModel {
     fn correct(&mut self, z_m: f64, r_m2: f64) -> f64;
     /// Accept the last prediction without an observation (a rejected or missing sample).
     fn coast(&mut self);
+    /// A sample passes that the model need not predict (a missing return, or the beam beyond
+    /// an edge from a surface kept for the beam's return): the same as [`PlaneModel::predict`]
+    /// then [`PlaneModel::coast`], for a model whose prediction moves its state on (in time);
+    /// a model whose prediction changes nothing may skip the work.
+    fn pass(&mut self, pitch_rad: Option<f64>) {
+        let _ = self.predict(pitch_rad);
+        self.coast();
+    }
     /// The index, time and optical-centre acceleration (`[forward, up]`, m/s^2, when an IMU
     /// gives it) of the sample the next call of [`PlaneModel::init`] or [`PlaneModel::predict`]
     /// is about (for models that follow the hand's motion in time).
@@ -132,6 +140,9 @@ impl PlaneModel for AnyModel {
     }
     fn coast(&mut self) {
         dispatch!(self, m => m.coast())
+    }
+    fn pass(&mut self, pitch_rad: Option<f64>) {
+        dispatch!(self, m => m.pass(pitch_rad))
     }
     fn at_sample(&mut self, index: u64, t_s: f64, accel_m_s2: Option<[f64; 2]>) {
         dispatch!(self, m => m.at_sample(index, t_s, accel_m_s2))
@@ -359,7 +370,8 @@ impl History {
     }
 
     fn clear(&mut self) {
-        *self = History::EMPTY;
+        // Only the slots written since are read: the old ones need no wiping.
+        self.next = 0;
     }
 
     /// The newest sample's range.
@@ -485,13 +497,14 @@ impl<M: PlaneModel + Clone> Tracker<M> {
             return None;
         }
         prev.model.at_sample(this.index, s.t_s, s.accel_m_s2);
+        if !((pos - prev.edge_pos) * libm::copysign(1.0, prev.old_side) > RETURN_MARGIN_RAD) {
+            prev.model.pass(s.pitch_rad);
+            return None; // still beyond the edge: not back (the old track coasts on)
+        }
         let Some(p) = prev.model.predict(s.pitch_rad) else {
             self.previous = None;
             return None;
         };
-        if !((pos - prev.edge_pos) * libm::copysign(1.0, prev.old_side) > RETURN_MARGIN_RAD) {
-            return None; // still beyond the edge: not back (the old track coasts on)
-        }
         let nu = this.z_m - p.range_m;
         Some((p, nu * nu / (p.variance_m2 + this.r_m2)))
     }
@@ -646,14 +659,12 @@ impl<M: PlaneModel + Clone> Tracker<M> {
                 }
                 if let Some(prev) = &mut self.previous {
                     prev.model.at_sample(index, s.t_s, s.accel_m_s2);
-                    let _ = prev.model.predict(s.pitch_rad);
-                    prev.model.coast();
+                    prev.model.pass(s.pitch_rad);
                 }
                 if self.model.ready() {
                     // Advance the time-indexed model across the missing sample.
                     self.model.at_sample(index, s.t_s, s.accel_m_s2);
-                    let _ = self.model.predict(s.pitch_rad);
-                    self.model.coast();
+                    self.model.pass(s.pitch_rad);
                 } else {
                     self.model.idle(s.t_s, s.accel_m_s2);
                 }
