@@ -80,8 +80,14 @@ fn print_hazards(seen: &[SeenHazard], told: &[Hazard], profile: &Profile, offset
             .filter(|k| k.id == h.id && k.class != h.class)
             .map(vcane_eval::figures::hazard_label)
             .collect();
+        // Seen again on later sweeps: the same id told again, nearer as the walk goes on.
+        let again: Vec<&Hazard> = told.iter().filter(|k| k.id == h.id && k.sightings > 1).collect();
+        let again = match (again.len(), again.last()) {
+            (0, _) | (_, None) => String::new(),
+            (n, Some(last)) => format!("; seen again {n} time(s), last at {:.2} m", last.distance_m),
+        };
         println!(
-            "    {} at {:.2} m: told {} at {:.2} m after {:.0} ms{}",
+            "    {} at {:.2} m: told {} at {:.2} m after {:.0} ms{}{again}",
             truth_words(&s.hazard),
             true_d,
             vcane_eval::figures::hazard_label(h),

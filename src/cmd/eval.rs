@@ -49,7 +49,9 @@ pub struct EvalArgs {
     hands: Option<String>,
     /// Which suites: `features` (edges against the true transitions), `hazards` (environment
     /// discovery: generated scenes of every hazard class and bare floors, scored on the class
-    /// of the first hazard told, height, distance and latency), or `all`.
+    /// of the first hazard told, height, distance and latency), `approach` (the same scenes
+    /// swept up and down six times on the way to them: one id per hazard, told again on each
+    /// sweep, distances as it nears, ghosts), or `all`.
     #[arg(long, default_value = "all", value_name = "SUITE")]
     suite: String,
     /// Also the robustness curves: recall and false features per sweep of the walking gait
@@ -121,15 +123,19 @@ pub fn run(a: EvalArgs) -> Result<()> {
         );
         hands.retain(|h| *h != HandClass::WalkTrace);
     }
-    let (features, hazards) = match a.suite.as_str() {
-        "all" => (true, true),
-        "features" => (true, false),
-        "hazards" => (false, true),
-        other => bail!("--suite {other:?}: use features, hazards or all"),
+    let (features, hazards, approach) = match a.suite.as_str() {
+        "all" => (true, true, true),
+        "features" => (true, false, false),
+        "hazards" => (false, true, false),
+        "approach" => (false, false, true),
+        other => bail!("--suite {other:?}: use features, hazards, approach or all"),
     };
     std::fs::create_dir_all(&a.out).with_context(|| format!("cannot create {}", a.out.display()))?;
     if hazards {
         run_hazards(&hands, split, a.seeds, &a.out)?;
+    }
+    if approach {
+        run_approach(&hands, split, a.seeds, &a.out)?;
     }
     if !features {
         return Ok(());
@@ -232,6 +238,29 @@ pub fn run(a: EvalArgs) -> Result<()> {
     };
     render_svg(&chart, &a.out.join("recall_vs_speed.svg")).map_err(anyhow::Error::msg)?;
     eprintln!("  wrote {}", a.out.display());
+    Ok(())
+}
+
+/// The approach suite: its table to standard output and `approach.md`, every run to
+/// `approach.json`.
+fn run_approach(hands: &[HandClass], split: Split, seeds: u64, out: &std::path::Path) -> Result<()> {
+    use vcane_eval::approach::{HANDS, INPUTS, approach_runs, evaluate_approaches, report};
+    let hands: Vec<HandClass> = HANDS.iter().copied().filter(|h| hands.contains(h)).collect();
+    let runs: Vec<_> = hands.iter().flat_map(|&h| approach_runs(h, split, seeds)).collect();
+    eprintln!(
+        "vcane eval: {} approaches ({}) x {} inputs",
+        runs.len(),
+        vcane_eval::approach::CYCLES,
+        INPUTS.len()
+    );
+    let t = std::time::Instant::now();
+    let scores = evaluate_approaches(&runs, &INPUTS).map_err(anyhow::Error::msg)?;
+    eprintln!("  done in {:.1} s", t.elapsed().as_secs_f64());
+    let md =
+        format!("## Environment discovery across sweeps: approaches\n\n{}", report(&scores, &hands, &INPUTS));
+    println!("{md}");
+    vcane_io::write_atomic(&out.join("approach.md"), md.as_bytes())?;
+    vcane_io::write_json_atomic(&out.join("approach.json"), &scores)?;
     Ok(())
 }
 

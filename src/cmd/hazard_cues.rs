@@ -47,8 +47,10 @@ pub fn has_pitch(samples: &[RangeSample]) -> bool {
 }
 
 /// Render the cue track of `samples` to `path`: the range cue, each feature's pattern and each
-/// hazard's from the sample that decided it; with `speak`, each hazard's phrase after its
-/// pattern (never two at once). Returns a summary line.
+/// hazard's from the sample that decided it (a hazard seen again on a later sweep plays again);
+/// with `speak`, each hazard's phrase after its pattern (never two at once), a hazard seen
+/// again only when its words changed (its class, or its distance as spoken). Returns a summary
+/// line.
 pub fn render_wav(
     path: &Path,
     samples: &[RangeSample],
@@ -62,6 +64,8 @@ pub fn render_wav(
     let mut wav = WavCue::create(path, WAV_RATE, start).map_err(anyhow::Error::msg)?;
     let mut engine = CueEngine::new(patterns, range);
     let (mut f, mut h, mut spoken) = (0, 0, 0);
+    // The last phrase spoken for each hazard id.
+    let mut said: std::collections::HashMap<u32, String> = std::collections::HashMap::new();
     for (i, s) in samples.iter().enumerate() {
         wav.render_until(s.t_s, &mut engine).map_err(anyhow::Error::msg)?;
         engine.range(s.t_s, s.range_m);
@@ -71,12 +75,13 @@ pub fn render_wav(
         }
         while h < hazards.len() && hazards[h].decided_index <= i as u64 {
             engine.hazard(s.t_s, &hazards[h]);
-            if let Some(sp) = speaker.as_mut() {
+            let text = phrase(&hazards[h]);
+            if let Some(sp) = speaker.as_mut().filter(|_| said.get(&hazards[h].id) != Some(&text)) {
                 let after = s.t_s + patterns.hazards.get(hazards[h].class).duration_s();
-                let text = phrase(&hazards[h]);
                 let clip = sp.say(&text).with_context(|| format!("--speak {text:?}"))?.to_vec();
                 wav.overlay(after.max(wav.overlays_end_s()), &clip);
                 spoken += 1;
+                said.insert(hazards[h].id, text);
             }
             h += 1;
         }

@@ -30,10 +30,13 @@
 //! - a long surface sloped between [`DiscoverConfig::level_slope_rad`] and
 //!   [`DiscoverConfig::max_ramp_slope_rad`] is a `ramp_up` or `ramp_down`.
 //!
-//! A hazard found again on a later sweep (same class, edge within
-//! [`DiscoverConfig::same_hazard_m`] after the walk) is the same hazard: its id is kept, its
-//! confidence grows; it is announced once. Without pitch, nothing is announced: the points
-//! cannot be placed (see the README for what range-only can do).
+//! A hazard found again on a later sweep (the same way up, edge within
+//! [`DiscoverConfig::same_hazard_m`] after the walk, and the walk's speed error since) is the
+//! same hazard: its id is kept, its confidence grows, and it is told again once a sweep with
+//! its distance now and the sweeps it was seen on (so the cue's urgency follows it as the user
+//! nears). One not seen again for [`KNOWN_MEMORY_S`], or walked past, is forgotten. Without
+//! pitch, nothing is announced: the points cannot be placed (see the README for what
+//! range-only can do).
 
 use crate::bob::{Bob, FloorBob};
 pub use crate::gait::{GaitDetector, WALK_SPEED_M_S};
@@ -144,7 +147,8 @@ pub struct Hazard {
     /// Confidence 0..1: how clearly the evidence clears the class's thresholds, growing when
     /// the hazard is seen again.
     pub confidence: f64,
-    /// Times this hazard has been seen (1 on its first sweep).
+    /// Sweeps this hazard has been seen on (1 on its first; a hazard seen again on a later
+    /// sweep is told again with the same id, this count, its distance now and its confidence).
     pub sightings: u32,
 }
 
@@ -541,9 +545,11 @@ struct Known {
     hazard: Hazard,
     /// Sweep in which it was last seen.
     sweep: u32,
-    /// Its edge in the walk's frame (see [`GaitDetector`]) and when it was last seen.
+    /// Its edge in the walk's frame (see [`GaitDetector`]), when it was last seen and how far
+    /// the walk had gone then.
     edge_walk_m: f64,
     seen_t_s: f64,
+    walked_at_m: f64,
 }
 
 const KNOWN: usize = 8;
@@ -598,11 +604,16 @@ const RAMP_JOIN_M: f64 = 0.8;
 /// A ramp's points lie within this RMS of their line, metres.
 const RAMP_RESIDUAL_M: f64 = 0.025;
 /// How far the true walking speed may be from the one assumed ([`WALK_SPEED_M_S`] or standing),
-/// m/s: a hazard seen again may have moved this much per second in the walk's frame.
+/// m/s: a hazard seen again may have moved this much per second in the walk's frame ...
 const WALK_SPEED_ERROR_M_S: f64 = 0.6;
-/// A hazard not seen again for this long is forgotten (a sweep takes 1-4 s; one passed or
-/// turned away from is no longer ahead), seconds.
-const KNOWN_MEMORY_S: f64 = 4.0;
+/// ... while the user walks, and this much while the gait detector sees none (a walk it has
+/// not yet seen start), m/s.
+const STANDING_DRIFT_M_S: f64 = 0.05;
+/// A hazard not seen again for this long is forgotten, seconds: a full up-and-down cycle of a
+/// slow sweep (60 deg at 10 deg/s), so that a hazard one sweep missed is still the same one
+/// on the next (`vcane eval --suite approach`: at 4 s a standing hand's step took a new id
+/// on nine approaches in ten). One walked past (its edge behind the wrist) is forgotten at once.
+const KNOWN_MEMORY_S: f64 = 12.0;
 
 /// Hazards announced at one sample (a stair's step can both end one hazard and start another;
 /// never more than two).
@@ -1487,30 +1498,45 @@ impl Discoverer {
         // Seen before? Its edge stays put in the walk's frame, but for the error of the walking
         // speed assumed since.
         let tol = self.cfg.same_hazard_m;
+        let walked_m = self.walked_m;
+        let assumed = self.cfg.assume_walk_speed;
         let same = (0..KNOWN).find(|&k| {
             self.known[k].is_some_and(|kn| {
-                let since = t_s - kn.seen_t_s;
-                let drift = WALK_SPEED_ERROR_M_S * since.max(0.0);
+                let since = (t_s - kn.seen_t_s).max(0.0);
+                // The time walked since (as the walk's frame assumed it), and the rest standing.
+                let walking_s =
+                    if assumed { ((walked_m - kn.walked_at_m) / WALK_SPEED_M_S).min(since) } else { since };
+                let drift = WALK_SPEED_ERROR_M_S * walking_s + STANDING_DRIFT_M_S * (since - walking_s);
                 since <= KNOWN_MEMORY_S
+                    && kn.edge_walk_m > walked_m
                     && kn.hazard.class.upward() == class.upward()
                     && libm::fabs(edge_x_m - kn.edge_walk_m) <= tol + drift
             })
         });
         if let Some(k) = same {
             let kn = self.known[k].as_mut()?;
-            if kn.hazard.class == HazardClass::Unknown && class != HazardClass::Unknown {
-                // What an earlier look could not tell, this one shows: told again, same id.
+            // What an earlier look could not tell, this one shows.
+            let upgraded = kn.hazard.class == HazardClass::Unknown && class != HazardClass::Unknown;
+            if upgraded {
                 kn.hazard.class = class;
                 kn.hazard.height_m = height_m;
                 kn.hazard.slope_rad = slope_rad;
-                out.push(retold(kn.hazard, step, t_s));
             }
-            kn.hazard.sightings += 1;
-            kn.hazard.confidence = 1.0 - (1.0 - kn.hazard.confidence) * (1.0 - confidence);
+            let new_sweep = kn.sweep != self.sweep;
+            if new_sweep {
+                kn.hazard.sightings += 1;
+                kn.hazard.confidence = 1.0 - (1.0 - kn.hazard.confidence) * (1.0 - confidence);
+            }
             kn.hazard.distance_m = distance_m;
             kn.edge_walk_m = edge_x_m;
             kn.seen_t_s = t_s;
+            kn.walked_at_m = walked_m;
             kn.sweep = self.sweep;
+            if upgraded || new_sweep {
+                // Told again, same id: seen on this sweep, at this distance now (the cue's
+                // urgency follows it), or now known for what it is.
+                out.push(Hazard { index: edge_index.0, t_s: edge_index.1, ..retold(kn.hazard, step, t_s) });
+            }
             return Some(k);
         }
         let h = Hazard {
@@ -1533,7 +1559,13 @@ impl Discoverer {
         let k = (0..KNOWN).find(|&k| self.known[k].is_none()).unwrap_or_else(|| {
             (0..KNOWN).min_by_key(|&k| self.known[k].map_or(0, |kn| kn.hazard.id)).unwrap_or(0)
         });
-        self.known[k] = Some(Known { hazard: h, sweep: self.sweep, edge_walk_m: edge_x_m, seen_t_s: t_s });
+        self.known[k] = Some(Known {
+            hazard: h,
+            sweep: self.sweep,
+            edge_walk_m: edge_x_m,
+            seen_t_s: t_s,
+            walked_at_m: walked_m,
+        });
         out.push(h);
         Some(k)
     }
@@ -1718,20 +1750,31 @@ mod tests {
     /// Sweep from -70 deg to `end_deg` at 30 deg/s, 100 Hz (and back when `back`), and return
     /// every announcement.
     fn sweep(x_face: f64, h: f64, end_deg: f64, back: bool) -> Vec<Hazard> {
+        sweep_legs(x_face, h, end_deg, if back { 2 } else { 1 }, 0.01)
+    }
+
+    /// `legs` sweeps between -70 deg and `end_deg` (out, back, out, ...), 0.3 deg a sample,
+    /// `dt_s` apart, over a face `h` high `x_face` ahead.
+    fn sweep_legs(x_face: f64, h: f64, end_deg: f64, legs: usize, dt_s: f64) -> Vec<Hazard> {
         let mut t = tracker();
         let mut d = Discoverer::new(DiscoverConfig { offset_forward_m: OFFSET_M, ..DiscoverConfig::DEFAULT });
         let (start, end) = (-70f64.to_radians(), end_deg.to_radians());
         let n = ((end - start).to_degrees() / 0.3) as usize;
-        let mut pitches: std::vec::Vec<f64> =
+        let out_leg: std::vec::Vec<f64> =
             (0..=n).map(|k| start + (end - start) * k as f64 / n as f64).collect();
-        if back {
-            let rev: std::vec::Vec<f64> = pitches.iter().rev().skip(1).copied().collect();
-            pitches.extend(rev);
+        let mut pitches = out_leg.clone();
+        for leg in 1..legs {
+            let next: std::vec::Vec<f64> = if leg % 2 == 1 {
+                out_leg.iter().rev().skip(1).copied().collect()
+            } else {
+                out_leg.iter().skip(1).copied().collect()
+            };
+            pitches.extend(next);
         }
         let mut out = std::vec::Vec::new();
         let mut last = None;
         for (k, &p) in pitches.iter().enumerate() {
-            let s = RangeSample::new(k as f64 * 0.01, range(p, x_face, h)).with_pitch(p);
+            let s = RangeSample::new(k as f64 * dt_s, range(p, x_face, h)).with_pitch(p);
             let step = t.push(&s);
             out.extend(d.push(&s, &step).iter().copied());
             last = Some((step, s.t_s));
@@ -1742,14 +1785,29 @@ mod tests {
     }
 
     #[test]
-    fn a_step_up_is_told_once_with_its_height_and_distance() {
+    fn a_step_up_is_told_with_its_height_and_distance_and_again_on_the_way_back() {
         let told = sweep(1.5, 0.15, -10.0, true);
-        assert_eq!(told.len(), 1, "{told:?}");
+        assert_eq!(told.len(), 2, "{told:?}");
         let h = told[0];
         assert_eq!(h.class, HazardClass::StepUp);
         assert!((h.height_m.unwrap() - 0.15).abs() < 0.02, "{h:?}");
         assert!((h.distance_m - 1.5).abs() < 0.1, "{h:?}");
         assert!(h.decided_t_s - h.t_s < 0.3, "{h:?}");
+        assert_eq!(h.sightings, 1);
+        // Seen again on the way back: the same hazard, told again with its distance now.
+        let again = told[1];
+        assert_eq!((again.id, again.class, again.sightings), (h.id, HazardClass::StepUp, 2), "{again:?}");
+        assert!((again.distance_m - 1.5).abs() < 0.1 && again.confidence >= h.confidence, "{again:?}");
+        assert!(again.t_s > h.decided_t_s, "the edge sample of the second sweep: {again:?}");
+    }
+
+    #[test]
+    fn a_step_swept_slowly_again_and_again_keeps_its_id() {
+        // Five sweeps of 60 deg at 10 deg/s: the step is seen about every 6 s.
+        let told = sweep_legs(1.5, 0.15, -10.0, 5, 0.03);
+        assert!(told.len() >= 4, "{told:?}");
+        assert!(told.iter().all(|h| h.id == told[0].id && h.class == HazardClass::StepUp), "{told:?}");
+        assert!(told.windows(2).all(|w| w[1].sightings == w[0].sightings + 1), "{told:?}");
     }
 
     #[test]

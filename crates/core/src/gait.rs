@@ -12,7 +12,13 @@
 /// 0.5-3 Hz (the gait's pitch wobble; the sweep's own rate is slower, tremor faster), or, with
 /// an accelerometer, of the vertical acceleration band-passed about the step frequency (the
 /// gait's bob; tremor's acceleration is faster, also where a slow frame rate aliases it), or
-/// for the [`GaitDetector::quick`] one low-passed to 3 Hz.
+/// for the [`GaitDetector::quick`] one low-passed to 3 Hz. With an accelerometer the default
+/// (the discoverer's) detector reads the acceleration only: a hand sweeping up and down without
+/// a pause turns round every second or two, and each turnaround's step in the pitch rate fills
+/// that band too (`vcane eval --suite approach`: a still hand sweeping at 45 deg/s was taken to
+/// walk, so that every point moved by the walk assumed and a step took a new id on every
+/// sweep; with the acceleration only 45 to 81 % of the hazards were told as one).
+/// Without one, the pitch is all there is, and the same happens (see the README).
 #[derive(Clone, Copy, Debug, PartialEq, Default)]
 pub struct GaitDetector {
     last: Option<(f64, f64)>,
@@ -107,7 +113,11 @@ impl GaitDetector {
             let a = if self.quick { lp(&mut self.accel_low, up) } else { self.band(dt, up) };
             self.energy_accel += k_energy * (a * a - self.energy_accel);
             self.levels[1] = libm::sqrt(self.energy_accel / fill);
-            level = level.max(self.levels[1] / WALK_ACCEL_RMS_M_S2);
+            level = if self.quick {
+                level.max(self.levels[1] / WALK_ACCEL_RMS_M_S2)
+            } else {
+                self.levels[1] / WALK_ACCEL_RMS_M_S2
+            };
         }
         self.walking = if self.walking { level > WALK_HYSTERESIS } else { level > 1.0 };
         self.speed()

@@ -13,8 +13,8 @@ use rand_chacha::ChaCha8Rng;
 use serde::Serialize;
 use vcane_core::RangeSample;
 use vcane_core::discover::{DiscoverConfig, Hazard, HazardClass, HazardFinder};
-use vcane_sim::Scene;
 use vcane_sim::hazards::{SeenHazard, seen_hazards};
+use vcane_sim::{Profile, Scene};
 
 use crate::detectors::NOMINAL_OFFSET_M;
 use crate::suite::{HandClass, RunSpec, SensorClass, Split};
@@ -182,6 +182,10 @@ pub struct Told {
     pub height_m: Option<f64>,
     /// Decision time, seconds.
     pub decided_t_s: f64,
+    /// Decision sample.
+    pub decided_index: u64,
+    /// Sweeps the hazard had been seen on (1 when first told).
+    pub sightings: u32,
     /// Index of the true hazard it matched (in `seen`), if any.
     pub matched: Option<usize>,
     /// True distance from the wrist to that hazard's edge at the decision, metres.
@@ -202,7 +206,7 @@ pub struct HazardScore {
 }
 
 /// Two edges within this distance are the same hazard, metres.
-const MATCH_M: f64 = 0.5;
+pub const MATCH_M: f64 = 0.5;
 
 impl HazardScore {
     /// The first hazard the sweep reached.
@@ -250,21 +254,22 @@ impl HazardScore {
     }
 }
 
-/// Simulate a run, discover, and match the announcements to the truth.
-pub fn score_run(hr: &HazardRun, inputs: &[Input]) -> Result<Vec<HazardScore>, EvalError> {
-    let scene = generate_scene(hr.class, hr.run.split, hr.run.seed)?;
-    let (profile, drawn, scene) = hr.run.simulate_in(scene)?;
-    let seen = seen_hazards(&scene, &profile);
-    let samples = profile.measured();
+/// Match each announcement to the nearest true hazard whose edge lies within [`MATCH_M`] of the
+/// edge told (placed in the world from the true wrist at the decision).
+pub fn match_told(
+    hazards: &[Hazard],
+    seen: &[SeenHazard],
+    profile: &Profile,
+    offset_forward_m: f64,
+) -> Vec<Told> {
     let wrist_x = |t_s: f64| {
         let i = profile.samples.partition_point(|s| s.t_s < t_s).min(profile.samples.len() - 1);
         let s = &profile.samples[i];
-        s.origin[0] - drawn.offset_forward_m * s.true_pitch_rad.cos()
+        s.origin[0] - offset_forward_m * s.true_pitch_rad.cos()
     };
-    let mut out = Vec::new();
-    for &input in inputs {
-        let mut told = Vec::new();
-        for h in discover(&samples, input, hr.run.sensor) {
+    hazards
+        .iter()
+        .map(|h| {
             let edge_world = h.distance_m + wrist_x(h.decided_t_s);
             let matched = seen
                 .iter()
@@ -276,16 +281,31 @@ pub fn score_run(hr: &HazardRun, inputs: &[Input]) -> Result<Vec<HazardScore>, E
                         .total_cmp(&(b.1.hazard.edge_x_m - edge_world).abs())
                 })
                 .map(|(i, _)| i);
-            told.push(Told {
+            Told {
                 id: h.id,
                 class: h.class,
                 distance_m: h.distance_m,
                 height_m: h.height_m,
                 decided_t_s: h.decided_t_s,
+                decided_index: h.decided_index,
+                sightings: h.sightings,
                 matched,
                 true_distance_m: matched.map(|i| seen[i].hazard.edge_x_m - wrist_x(h.decided_t_s)),
-            });
-        }
+            }
+        })
+        .collect()
+}
+
+/// Simulate a run, discover, and match the announcements to the truth.
+pub fn score_run(hr: &HazardRun, inputs: &[Input]) -> Result<Vec<HazardScore>, EvalError> {
+    let scene = generate_scene(hr.class, hr.run.split, hr.run.seed)?;
+    let (profile, drawn, scene) = hr.run.simulate_in(scene)?;
+    let seen = seen_hazards(&scene, &profile);
+    let samples = profile.measured();
+    let mut out = Vec::new();
+    for &input in inputs {
+        let told =
+            match_told(&discover(&samples, input, hr.run.sensor), &seen, &profile, drawn.offset_forward_m);
         out.push(HazardScore { run: hr.clone(), input, seen: seen.clone(), told });
     }
     Ok(out)

@@ -9,6 +9,7 @@
 #![warn(missing_docs)]
 
 pub mod accuracy;
+pub mod approach;
 pub mod detectors;
 pub mod error;
 pub mod figures;

@@ -226,6 +226,9 @@ pub struct Drawn {
     pub walk_m_s: f64,
     /// The trace driving the hand, if any.
     pub trace: Option<String>,
+    /// The first sample of each leg of the trajectory (a turnaround starts the next).
+    #[serde(skip)]
+    pub leg_starts: Vec<usize>,
 }
 
 fn draw(rng: &mut ChaCha8Rng, (lo, hi): (f64, f64)) -> f64 {
@@ -387,6 +390,7 @@ impl RunSpec {
             seed: self.seed ^ 0xa5a5,
         };
         let p = simulate(&scene, &motion, &sampling, &noise)?;
+        let leg_starts = leg_starts(&motion, &p);
         Ok((
             p,
             Drawn {
@@ -394,10 +398,28 @@ impl RunSpec {
                 tremor_deg: tremor.to_degrees(),
                 walk_m_s,
                 trace: trace_name,
+                leg_starts,
             },
             scene,
         ))
     }
+}
+
+/// The first sample of each leg: where the trajectory's nominal pitch (without tremor or
+/// wobble) turns round.
+fn leg_starts(motion: &Motion, p: &Profile) -> Vec<usize> {
+    let mut out = vec![0];
+    let mut dir = 0.0;
+    for w in p.samples.windows(2) {
+        let d = motion.nominal_pitch_rad(w[1].t_s) - motion.nominal_pitch_rad(w[0].t_s);
+        if d != 0.0 {
+            if dir != 0.0 && d.signum() != dir {
+                out.push(w[1].index);
+            }
+            dir = d.signum();
+        }
+    }
+    out
 }
 
 /// The generated suite: scenes x trajectories (up, up-down) x angular speeds x sensors, with

@@ -294,7 +294,8 @@ pub struct TerminalSink {
     hazards: u64,
 }
 
-/// A hazard for people: "step up 15 cm at 1.8 m", "stairs down 4 x 17 cm at 2.1 m".
+/// A hazard for people: "step up 15 cm at 1.8 m", "stairs down 4 x 17 cm at 2.1 m" (and, seen
+/// again, on how many sweeps).
 pub fn describe(h: &Hazard) -> String {
     let what = h.class.name().replace('_', " ");
     let size = match (h.steps, h.height_m, h.slope_rad) {
@@ -303,7 +304,8 @@ pub fn describe(h: &Hazard) -> String {
         (_, None, Some(s)) => format!(" {:.1} deg", s.abs().to_degrees()),
         _ => String::new(),
     };
-    format!("{what}{size} at {:.1} m (confidence {:.2})", h.distance_m, h.confidence)
+    let again = if h.sightings > 1 { format!(", seen on {} sweeps", h.sightings) } else { String::new() };
+    format!("{what}{size} at {:.1} m (confidence {:.2}{again})", h.distance_m, h.confidence)
 }
 
 impl TerminalSink {
