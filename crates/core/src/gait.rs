@@ -8,17 +8,18 @@
 /// walking user is taken to walk at [`WALK_SPEED_M_S`]: that removes most of the smear the walk
 /// puts on every vertical face and the distance it adds to every edge told late.
 ///
-/// Walking is either of: the RMS over about a second of the pitch rate band-passed to about
-/// 0.5-3 Hz (the gait's pitch wobble; the sweep's own rate is slower, tremor faster), or, with
-/// an accelerometer, of the vertical acceleration band-passed about the step frequency (the
-/// gait's bob; tremor's acceleration is faster, also where a slow frame rate aliases it), or
-/// for the [`GaitDetector::quick`] one low-passed to 3 Hz. With an accelerometer the default
-/// (the discoverer's) detector reads the acceleration only: a hand sweeping up and down without
-/// a pause turns round every second or two, and each turnaround's step in the pitch rate fills
-/// that band too (`vcane eval --suite approach`: a still hand sweeping at 45 deg/s was taken to
-/// walk, so that every point moved by the walk assumed and a step took a new id on every
-/// sweep; with the acceleration only 45 to 81 % of the hazards were told as one).
-/// Without one, the pitch is all there is, and the same happens (see the README).
+/// The [`GaitDetector::quick`] one (the trackers') sees a walk in either of: the RMS over
+/// about a second of the pitch rate band-passed to about 0.5-3 Hz (the gait's pitch wobble;
+/// the sweep's own rate is slower, tremor faster), or, with an accelerometer, of the vertical
+/// acceleration low-passed to 3 Hz. The default one (the discoverer's, which moves every point
+/// by the walk it assumes) band-passes both about the step frequency (the gait's bob; tremor's
+/// acceleration is faster, also where a slow frame rate aliases it), and with an accelerometer
+/// reads the acceleration only: a hand sweeping up and down without a pause turns round every
+/// second or two, and each turnaround's step in the pitch rate fills a pitch-rate band too
+/// (`vcane eval --suite approach`: a still hand sweeping at 45 deg/s was taken to walk, so that
+/// every point moved by the walk assumed and a step took a new id on every sweep; with the
+/// acceleration only, 45 to 81 % of the hazards were told as one). Without one, the narrow
+/// band on the pitch rate is what a turnaround fills less ([`WALK_PITCH_BAND_RMS_RAD_S`]).
 #[derive(Clone, Copy, Debug, PartialEq, Default)]
 pub struct GaitDetector {
     last: Option<(f64, f64)>,
@@ -27,6 +28,8 @@ pub struct GaitDetector {
     accel_low: [f64; 2],
     /// The gait band-pass's state on the vertical acceleration: last two inputs and outputs.
     accel_band: [f64; 4],
+    /// The same on the pitch rate (the default detector's).
+    rate_band: [f64; 4],
     /// The band-pass's coefficients for the last time step (`b0 = -b2`, `a1`, `a2`).
     band_gains: (f64, [f64; 3]),
     energy_rate: f64,
@@ -42,12 +45,30 @@ pub struct GaitDetector {
     levels: [f64; 2],
 }
 
+/// Which signal a band-pass filters.
+#[derive(Clone, Copy)]
+enum Band {
+    Accel,
+    Rate,
+}
+
 /// The forward speed of a walking user, m/s (the middle of 0.5-1.5 m/s).
 pub const WALK_SPEED_M_S: f64 = 1.0;
 /// Walking above this RMS vertical acceleration, m/s^2 ...
 const WALK_ACCEL_RMS_M_S2: f64 = 1.4;
-/// ... or above this RMS band-passed pitch rate, rad/s (pitch only).
+/// ... or above this RMS band-passed pitch rate, rad/s (pitch only; the quick detector's
+/// 0.5-3 Hz band) ...
 const WALK_PITCH_RATE_RMS_RAD_S: f64 = 0.32;
+/// ... or, for the default detector, this RMS of the pitch rate band-passed about the step
+/// frequency as the acceleration is ([`GAIT_BAND_HZ`], [`GAIT_BAND_Q`]), rad/s: a sweep's
+/// turnaround, a step in the rate, puts less into this band than into the wide one, where a
+/// still hand sweeping without a pause read as a walk (`vcane eval --suite approach --split
+/// tune`, pitch only: a still hand's hazard told under one id in 46 to 84 % of the approaches,
+/// the walking traces' and gait model's ending with the right class 55.9 / 55.6 to 54.4 / 57.1 %;
+/// `SEEDS=6 hazdiag tune`, one sweep: walking 52.8 / 68.7 to 55.2 / 69.2 %, standing the same; at
+/// 0.32 the still hand gained 3 points more and the traces lost 4 more, at 0.2 the still hand
+/// 15 points less).
+const WALK_PITCH_BAND_RMS_RAD_S: f64 = 0.25;
 /// Centre of the band the vertical acceleration is measured in, Hz (a step frequency of
 /// 1.6-2.2 Hz) ...
 const GAIT_BAND_HZ: f64 = 1.9;
@@ -100,17 +121,18 @@ impl GaitDetector {
         };
         let fast = lp(&mut self.rate_fast, rate);
         self.rate_slow += k_slow * (fast - self.rate_slow);
-        let band = fast - self.rate_slow;
+        let band = if self.quick { fast - self.rate_slow } else { self.band(dt, rate, Band::Rate) };
         self.energy_rate += k_energy * (band * band - self.energy_rate);
         self.filled += k_energy * (1.0 - self.filled);
         let fill = if self.quick { self.filled } else { 1.0 };
-        let mut level = libm::sqrt(self.energy_rate / fill) / WALK_PITCH_RATE_RMS_RAD_S;
+        let rate_threshold = if self.quick { WALK_PITCH_RATE_RMS_RAD_S } else { WALK_PITCH_BAND_RMS_RAD_S };
+        let mut level = libm::sqrt(self.energy_rate / fill) / rate_threshold;
         self.levels[0] = libm::sqrt(self.energy_rate / fill);
         if let Some([_, up]) = accel_m_s2 {
             // The quick detector keeps the low-pass, which settles sooner than the band-pass
             // rings up (`vcane eval --split tune`: with the band-pass the trackers' walking
             // false features rose by up to 0.02 a sweep).
-            let a = if self.quick { lp(&mut self.accel_low, up) } else { self.band(dt, up) };
+            let a = if self.quick { lp(&mut self.accel_low, up) } else { self.band(dt, up, Band::Accel) };
             self.energy_accel += k_energy * (a * a - self.energy_accel);
             self.levels[1] = libm::sqrt(self.energy_accel / fill);
             level = if self.quick {
@@ -125,7 +147,7 @@ impl GaitDetector {
 
     /// The vertical acceleration band-passed about the step frequency ([`GAIT_BAND_HZ`],
     /// [`GAIT_BAND_Q`]; a biquad band-pass of unit gain at its centre).
-    fn band(&mut self, dt: f64, x: f64) -> f64 {
+    fn band(&mut self, dt: f64, x: f64, which: Band) -> f64 {
         if dt != self.band_gains.0 {
             let w0 = core::f64::consts::TAU * GAIT_BAND_HZ * dt;
             let (sw, cw) = (libm::sin(w0), libm::cos(w0));
@@ -134,9 +156,13 @@ impl GaitDetector {
             self.band_gains = (dt, [alpha / a0, -2.0 * cw / a0, (1.0 - alpha) / a0]);
         }
         let [b0, a1, a2] = self.band_gains.1;
-        let [x1, x2, y1, y2] = self.accel_band;
+        let state = match which {
+            Band::Accel => &mut self.accel_band,
+            Band::Rate => &mut self.rate_band,
+        };
+        let [x1, x2, y1, y2] = *state;
         let y = b0 * (x - x2) - a1 * y1 - a2 * y2;
-        self.accel_band = [x, x1, y, y1];
+        *state = [x, x1, y, y1];
         y
     }
 
@@ -194,5 +220,45 @@ mod tests {
         let t = seen_by(GaitDetector::default(), 0.02, 0.0, 15.0, true).expect("bob, band-passed");
         assert!((0.5..1.5).contains(&t), "{t}");
         assert_eq!(seen_by(GaitDetector::default(), 0.0, 0.0, 15.0, true), None);
+    }
+
+    #[test]
+    fn a_still_hand_sweeping_up_and_down_without_a_pause_is_no_walk_to_the_discoverer() {
+        // 50 deg at 45 deg/s, the rate reversed over 0.3 s at each end, for 10 s at 30 Hz,
+        // with and without the accelerometer.
+        let (span, rate, turn_s) = (50f64.to_radians(), 45f64.to_radians(), 0.3);
+        let leg_s = span / rate;
+        let pitches: std::vec::Vec<f64> = (0..300)
+            .scan((-1.2, 1.0), |(p, _), i| {
+                let t = i as f64 / 30.0;
+                // Time from the nearest turnaround, and which way the leg runs.
+                let u = t % (2.0 * leg_s);
+                let (from_turn, dir) = if u < leg_s {
+                    (u.min(leg_s - u), 1.0)
+                } else {
+                    ((u - leg_s).min(2.0 * leg_s - u), -1.0)
+                };
+                *p += rate * dir * (from_turn / (turn_s / 2.0)).min(1.0) / 30.0;
+                Some(*p)
+            })
+            .collect();
+        let pitch = |t: f64| pitches[((t * 30.0).round() as usize).min(299)];
+        for accel in [false, true] {
+            let mut g = GaitDetector::default();
+            for i in 0..300 {
+                let t = i as f64 / 30.0;
+                g.update(t, pitch(t), accel.then_some([0.0, 0.0]));
+                assert!(!g.walking(), "taken for a walk at {t:.2} s (accelerometer: {accel})");
+            }
+        }
+        // The gait's wobble on top of the same sweep still is one.
+        let mut g = GaitDetector::default();
+        let w = core::f64::consts::TAU * 1.9;
+        let walked = (0..300).any(|i| {
+            let t = i as f64 / 30.0;
+            g.update(t, pitch(t) + 0.06 * libm::sin(w * t), None);
+            g.walking()
+        });
+        assert!(walked);
     }
 }
