@@ -16,8 +16,8 @@
 //! {"hazard":"step_up","id":1,"index":40,"decided_index":44,"t_s":2.6667,"decided_t_s":2.9333,"distance_m":1.52,"height_m":0.148,"slope_deg":null,"steps":null,"rise_m":null,"run_m":null,"confidence":0.8,"sightings":1}
 //! ```
 //! - `hazard`: `step_up`, `step_down`, `stairs_up`, `stairs_down`, `wall`, `obstacle`,
-//!   `ramp_up` or `ramp_down`; `id`: the same hazard told again (a refined class, a later
-//!   sweep) keeps it;
+//!   `ramp_up` or `ramp_down`; `id`: the same hazard told again (a refined class, or seen again
+//!   on a later sweep: a line a sweep, with its distance then) keeps it;
 //! - `index`, `decided_index`, `t_s`, `decided_t_s`: the edge's sample and the deciding one;
 //! - `distance_m`: horizontal distance from the wrist to the edge at the decision;
 //! - `height_m`: signed height of a step, or what was seen of a wall or an obstacle;
