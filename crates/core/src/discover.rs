@@ -614,6 +614,28 @@ const STANDING_DRIFT_M_S: f64 = 0.05;
 /// on the next (`vcane eval --suite approach`: at 4 s a standing hand's step took a new id
 /// on nine approaches in ten). One walked past (its edge behind the wrist) is forgotten at once.
 const KNOWN_MEMORY_S: f64 = 12.0;
+/// ... and one not seen on this many sweeps since (one way or the other): a walk the gait
+/// detector does not see (a smooth glide) leaves the walk's frame behind the wrist, and an old
+/// hazard would otherwise take the next one's sightings (`vcane demo`: a stair 11 s after the
+/// curb was told as the curb seen again; the approach suite within a sweep of the same at 2-4).
+const KNOWN_MEMORY_SWEEPS: u32 = 3;
+
+/// A floor seen with the pitch `e` too high rises by `e` per metre: each sweep's level
+/// reference (at least this long and of this many points) measures the pitch's error, and
+/// this share of what it shows is taken off the pitch of the sweeps after it. A gyro's residual
+/// bias (up to 0.3 deg/s), integrated, tilts the floor by 3-5 deg over a run of six sweeps,
+/// 15-25 cm at 3 m: phantom steps and ramps (`vcane eval --suite approach --split tune`: walking,
+/// bare floors quiet 58 / 33 / 75 / 58 % to 83 / 75 / 83 / 83 % over six sweeps, traces and gait
+/// model with and without the accelerometer, the gait model's hazards ending right 63.5 / 57.1
+/// to 71.4 / 61.9 %, standing within a point; a share of 0.3 levelled less, 0.8 and 1.0 the
+/// same within the split's noise).
+const TILT_GAIN: f64 = 0.6;
+/// The shortest reference that measures the pitch's error, metres ...
+const TILT_MIN_EXTENT_M: f64 = 1.0;
+/// ... and its fewest points.
+const TILT_MIN_POINTS: u32 = 6;
+/// The largest error of the pitch taken off, radians (a gyro's drift over a few minutes' use).
+const MAX_TILT_RAD: f64 = 6.0 * core::f64::consts::PI / 180.0;
 
 /// Hazards announced at one sample (a stair's step can both end one hazard and start another;
 /// never more than two).
@@ -689,6 +711,8 @@ pub struct Discoverer {
     dir: Option<Direction>,
     extreme_pitch_rad: f64,
     sweep: u32,
+    /// The pitch's error as the level references showed it, radians.
+    tilt_rad: f64,
     known: [Option<Known>; KNOWN],
     next_id: u32,
 }
@@ -703,6 +727,7 @@ impl Discoverer {
             dz_at: None,
             floor_bob: FloorBob::default(),
             accel_bob: false,
+            tilt_rad: 0.0,
             gait: GaitDetector::default(),
             walked_m: 0.0,
             last_t_s: None,
@@ -752,16 +777,20 @@ impl Discoverer {
         if let Some(t0) = self.last_t_s.replace(s.t_s) {
             self.walked_m += v * (s.t_s - t0).clamp(0.0, 0.5);
         }
+        let before = self.dir;
         if self.sweep_reversed(pitch) {
+            // The sweep that ends is judged in its own direction, the next starts in the new one.
+            let after = core::mem::replace(&mut self.dir, before);
             self.end_sweep(step, s.t_s, &mut out);
+            self.dir = after;
         }
         let r = range + self.cfg.offset_forward_m;
         let p = Point {
             index: step.index,
             t_s: s.t_s,
-            x_m: r * libm::cos(pitch) + self.walked_m,
-            z_m: r * libm::sin(pitch) + dz,
-            pitch_rad: pitch,
+            x_m: r * libm::cos(pitch - self.tilt_rad) + self.walked_m,
+            z_m: r * libm::sin(pitch - self.tilt_rad) + dz,
+            pitch_rad: pitch - self.tilt_rad,
         };
         if let Some(base) = self.base.filter(|_| self.outward()) {
             self.descent.record(&base, &p, self.cfg.min_step_m);
@@ -922,6 +951,11 @@ impl Discoverer {
             self.held = None;
         }
         self.close_segment(step, t_s, out);
+        if let Some(b) = self.base.filter(|b| b.extent_x_m() >= TILT_MIN_EXTENT_M && b.n >= TILT_MIN_POINTS) {
+            // A level reference looks tilted by the pitch's error (a gyro's bias, integrated):
+            // the next sweeps' points are turned back by it.
+            self.tilt_rad = (self.tilt_rad + TILT_GAIN * b.slope_rad()).clamp(-MAX_TILT_RAD, MAX_TILT_RAD);
+        }
         if let (Some(base), Some(face), Some(held)) = (self.base, self.face, self.held) {
             // The sweep ended on a return that broke away from a tall face past its top.
             let rise = face.rise_m(&base);
@@ -1508,6 +1542,7 @@ impl Discoverer {
                     if assumed { ((walked_m - kn.walked_at_m) / WALK_SPEED_M_S).min(since) } else { since };
                 let drift = WALK_SPEED_ERROR_M_S * walking_s + STANDING_DRIFT_M_S * (since - walking_s);
                 since <= KNOWN_MEMORY_S
+                    && self.sweep - kn.sweep <= KNOWN_MEMORY_SWEEPS
                     && kn.edge_walk_m > walked_m
                     && kn.hazard.class.upward() == class.upward()
                     && libm::fabs(edge_x_m - kn.edge_walk_m) <= tol + drift
@@ -1750,12 +1785,20 @@ mod tests {
     /// Sweep from -70 deg to `end_deg` at 30 deg/s, 100 Hz (and back when `back`), and return
     /// every announcement.
     fn sweep(x_face: f64, h: f64, end_deg: f64, back: bool) -> Vec<Hazard> {
-        sweep_legs(x_face, h, end_deg, if back { 2 } else { 1 }, 0.01)
+        sweep_legs(x_face, h, end_deg, if back { 2 } else { 1 }, 0.01, 0.0)
     }
 
     /// `legs` sweeps between -70 deg and `end_deg` (out, back, out, ...), 0.3 deg a sample,
-    /// `dt_s` apart, over a face `h` high `x_face` ahead.
-    fn sweep_legs(x_face: f64, h: f64, end_deg: f64, legs: usize, dt_s: f64) -> Vec<Hazard> {
+    /// `dt_s` apart, over a face `h` high `x_face` ahead, the pitch read `drift_rad_s` too high
+    /// for every second since the start (a gyro's bias, integrated).
+    fn sweep_legs(
+        x_face: f64,
+        h: f64,
+        end_deg: f64,
+        legs: usize,
+        dt_s: f64,
+        drift_rad_s: f64,
+    ) -> Vec<Hazard> {
         let mut t = tracker();
         let mut d = Discoverer::new(DiscoverConfig { offset_forward_m: OFFSET_M, ..DiscoverConfig::DEFAULT });
         let (start, end) = (-70f64.to_radians(), end_deg.to_radians());
@@ -1774,7 +1817,8 @@ mod tests {
         let mut out = std::vec::Vec::new();
         let mut last = None;
         for (k, &p) in pitches.iter().enumerate() {
-            let s = RangeSample::new(k as f64 * dt_s, range(p, x_face, h)).with_pitch(p);
+            let t_s = k as f64 * dt_s;
+            let s = RangeSample::new(t_s, range(p, x_face, h)).with_pitch(p + drift_rad_s * t_s);
             let step = t.push(&s);
             out.extend(d.push(&s, &step).iter().copied());
             last = Some((step, s.t_s));
@@ -1802,9 +1846,20 @@ mod tests {
     }
 
     #[test]
+    fn a_drifting_pitch_is_levelled_by_the_floor_sweep_after_sweep() {
+        // Eight sweeps of 60 deg at 20 deg/s over a 15 cm step 1.5 m ahead, the pitch drifting
+        // 0.3 deg/s (7 deg by the end): the floor keeps telling the step's height.
+        let told = sweep_legs(1.5, 0.15, -10.0, 8, 0.015, 0.3f64.to_radians());
+        let last = told.last().copied().unwrap();
+        assert!(told.iter().all(|h| h.class == HazardClass::StepUp), "{told:?}");
+        assert!(last.sightings >= 6, "{told:?}");
+        assert!((last.height_m.unwrap() - 0.15).abs() < 0.02, "{last:?}");
+    }
+
+    #[test]
     fn a_step_swept_slowly_again_and_again_keeps_its_id() {
         // Five sweeps of 60 deg at 10 deg/s: the step is seen about every 6 s.
-        let told = sweep_legs(1.5, 0.15, -10.0, 5, 0.03);
+        let told = sweep_legs(1.5, 0.15, -10.0, 5, 0.03, 0.0);
         assert!(told.len() >= 4, "{told:?}");
         assert!(told.iter().all(|h| h.id == told[0].id && h.class == HazardClass::StepUp), "{told:?}");
         assert!(told.windows(2).all(|w| w[1].sightings == w[0].sightings + 1), "{told:?}");
@@ -1939,6 +1994,20 @@ mod tests {
         let ground = [(0.0, 0.0), (2.5, 0.0), (2.5, 3.0)];
         let told = sweep_pitches(&ground, &up_then_back(-12.5, 22), 0.0625, &[]);
         assert_eq!(classes(&told), [HazardClass::Wall], "{told:?}");
+    }
+
+    #[test]
+    fn a_face_the_sweep_turns_round_on_is_told_as_the_outward_sweep_left_it() {
+        // Up 20 cm of a wall 2.5 m away, then a whole sweep back down (30 deg, more than a
+        // turn), the first 13 deg of it without a return (the beam meets the floor again only
+        // once the turn is known): the face left at the turn is a step or a wall.
+        let wall = [(0.0, 0.0), (2.5, 0.0), (2.5, 3.0)];
+        let pitches = up_then_back(-17.5, 60);
+        let top = pitches.len() - 60;
+        let silent: std::vec::Vec<(usize, f64)> = (top..top + 26).map(|k| (k, f64::NAN)).collect();
+        let told = sweep_pitches(&wall, &pitches, 0.0625, &silent);
+        assert_eq!(classes(&told), [HazardClass::Unknown], "{told:?}");
+        assert!((told[0].distance_m - 2.5).abs() < 0.1, "{told:?}");
     }
 
     #[test]
