@@ -498,8 +498,41 @@ fn cm(v: Option<f64>) -> String {
     v.map_or("-".into(), |v| format!("{:.1}", 100.0 * v))
 }
 
-/// The markdown tables: one row per hand and input, then the confusion of the first hazard told
-/// per input (all hands pooled).
+/// The latency of the first hazard told, by the sweep's angular speed (300 ms is 6 deg of a
+/// 20 deg/s sweep, 13.5 deg of a 45 deg/s one: a step up's tread or 36 cm of a wall's face
+/// takes a slow sweep longer to show).
+fn latency_by_speed(scores: &[HazardScore], hands: &[HandClass], inputs: &[Input]) -> String {
+    let mut omegas: Vec<f64> = scores.iter().map(|r| r.run.run.omega_deg_s).collect();
+    omegas.sort_by(f64::total_cmp);
+    omegas.dedup();
+    let mut md = String::from(
+        "\nThe first hazard's latency by the sweep's angular speed\n\n| hand | input | deg/s | hazards told | median latency (ms) | <= 300 ms |\n|---|---|---|---|---|---|\n",
+    );
+    for &h in hands {
+        for &i in inputs {
+            for &w in &omegas {
+                let mine: Vec<&HazardScore> = scores
+                    .iter()
+                    .filter(|r| r.run.run.hand == h && r.input == i && r.run.run.omega_deg_s == w)
+                    .collect();
+                let s = summarise_hazards(mine.iter().copied());
+                let Some(l) = s.median_latency_s else { continue };
+                let told = mine.iter().filter(|r| r.latency_s().is_some()).count();
+                md += &format!(
+                    "| {} | {} | {w:.0} | {told} | {:.0} | {} |\n",
+                    h.name(),
+                    i.name(),
+                    1000.0 * l,
+                    pct(s.within_300ms_share)
+                );
+            }
+        }
+    }
+    md
+}
+
+/// The markdown tables: one row per hand and input, the first hazard's latency by angular
+/// speed, then the confusion of the first hazard told per input (all hands pooled).
 pub fn report(scores: &[HazardScore], hands: &[HandClass], inputs: &[Input]) -> String {
     let mut md = String::from(
         "| hand | input | sweeps | first hazard right (final) | first told right | bare floor quiet | height err (cm) | distance err (cm) | latency (ms) | <= 300 ms | duplicates/sweep | false/sweep |\n|---|---|---|---|---|---|---|---|---|---|---|---|\n",
@@ -527,6 +560,7 @@ pub fn report(scores: &[HazardScore], hands: &[HandClass], inputs: &[Input]) -> 
             );
         }
     }
+    md += &latency_by_speed(scores, hands, inputs);
     let mut cols: Vec<&str> = vec!["nothing"];
     cols.extend(HazardClass::ALL.iter().map(|c| c.name()));
     for &i in inputs {
