@@ -12,8 +12,8 @@ use vcane_sim::Profile;
 use vcane_sim::hazards::{SeenHazard, seen_hazards};
 
 use crate::error::EvalError;
-use crate::hazards::{HazardRun, Input, SceneClass, Told, discover, generate_scene, match_told};
-use crate::suite::{HandClass, RunSpec, SensorClass, Split};
+use crate::hazards::{HazardRun, Input, SceneClass, Told, discover, generate_scene, match_told, scene_runs};
+use crate::suite::{HandClass, SensorClass, Split, first_seed};
 
 /// Full up-and-down cycles of an approach (six sweeps one way or the other).
 pub const CYCLES: &str = "sweeps:3";
@@ -79,36 +79,8 @@ impl ApproachScore {
 /// arrives at the scene's standing spot as the last sweep ends, so the hazard comes into the
 /// cane's 4 m on the way).
 pub fn approach_runs(hand: HandClass, split: Split, seeds: u64) -> Vec<HazardRun> {
-    let base = match hand {
-        HandClass::Real => 21_000,
-        HandClass::Paper => 22_000,
-        HandClass::WalkTrace => 23_000,
-        HandClass::WalkGait => 24_000,
-    };
-    let mut seed = base + if split == Split::HeldOut { 1_000_000 } else { 0 };
-    let mut out = Vec::new();
-    for class in SceneClass::all() {
-        for omega in [20.0, 45.0] {
-            for sensor in [SensorClass::Camera15, SensorClass::Camera30, SensorClass::Lidar100] {
-                for _ in 0..seeds {
-                    seed += 1;
-                    let run = RunSpec {
-                        scene: class.name(),
-                        trajectory: CYCLES,
-                        omega_deg_s: omega,
-                        sensor,
-                        hand,
-                        split,
-                        seed,
-                        bob_peak_m: None,
-                        wobble_rms_rad: None,
-                    };
-                    out.push(HazardRun { class, run });
-                }
-            }
-        }
-    }
-    out
+    let sensors = [SensorClass::Camera15, SensorClass::Camera30, SensorClass::Lidar100];
+    scene_runs(hand, split, first_seed(hand, split, 20_000), &[CYCLES], &[20.0, 45.0], &sensors, seeds)
 }
 
 /// The samples of one leg as a profile of their own (for the hazards that leg reached).

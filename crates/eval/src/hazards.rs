@@ -17,7 +17,7 @@ use vcane_sim::hazards::{SeenHazard, seen_hazards};
 use vcane_sim::{Profile, Scene};
 
 use crate::detectors::NOMINAL_OFFSET_M;
-use crate::suite::{HandClass, RunSpec, SensorClass, Split};
+use crate::suite::{HandClass, RunSpec, SensorClass, Split, first_seed};
 
 /// What a generated scene holds.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize)]
@@ -320,16 +320,25 @@ pub fn hazard_suite(
     sensors: &[SensorClass],
     seeds: u64,
 ) -> Vec<HazardRun> {
-    let base = match hand {
-        HandClass::Real => 11_000,
-        HandClass::Paper => 12_000,
-        HandClass::WalkTrace => 13_000,
-        HandClass::WalkGait => 14_000,
-    };
-    let mut seed = base + if split == Split::HeldOut { 1_000_000 } else { 0 };
+    let seed = first_seed(hand, split, 10_000);
+    scene_runs(hand, split, seed, &["up", "up-down"], omegas_deg_s, sensors, seeds)
+}
+
+/// Every generated scene class x these trajectories x angular speeds x sensors x `seeds`, the
+/// seeds counting on from `first_seed`.
+pub fn scene_runs(
+    hand: HandClass,
+    split: Split,
+    first_seed: u64,
+    trajectories: &[&'static str],
+    omegas_deg_s: &[f64],
+    sensors: &[SensorClass],
+    seeds: u64,
+) -> Vec<HazardRun> {
+    let mut seed = first_seed;
     let mut out = Vec::new();
     for class in SceneClass::all() {
-        for trajectory in ["up", "up-down"] {
+        for &trajectory in trajectories {
             for &omega in omegas_deg_s {
                 for &sensor in sensors {
                     for _ in 0..seeds {

@@ -422,6 +422,19 @@ fn leg_starts(motion: &Motion, p: &Profile) -> Vec<usize> {
     out
 }
 
+/// The seed before a suite's first run for a hand and split: each suite (`suite_base`, a
+/// multiple of 10,000) and hand has its own thousand, and the held-out split's are a million on,
+/// so no two suites, hands or splits share a seed.
+pub fn first_seed(hand: HandClass, split: Split, suite_base: u64) -> u64 {
+    let hand_k = match hand {
+        HandClass::Real => 1,
+        HandClass::Paper => 2,
+        HandClass::WalkTrace => 3,
+        HandClass::WalkGait => 4,
+    };
+    suite_base + 1000 * hand_k + if split == Split::HeldOut { 1_000_000 } else { 0 }
+}
+
 /// The generated suite: scenes x trajectories (up, up-down) x angular speeds x sensors, with
 /// `seeds` seeds each; the seeds of the two splits never overlap.
 pub fn suite(
@@ -432,13 +445,7 @@ pub fn suite(
     seeds: u64,
 ) -> Vec<RunSpec> {
     let mut out = Vec::new();
-    let hand_base = match hand {
-        HandClass::Real => 1000,
-        HandClass::Paper => 2000,
-        HandClass::WalkTrace => 3000,
-        HandClass::WalkGait => 4000,
-    };
-    let mut seed = hand_base + if split == Split::HeldOut { 1_000_000 } else { 0 };
+    let mut seed = first_seed(hand, split, 0);
     for &scene in &SCENES {
         for trajectory in ["up", "up-down"] {
             for &omega in omegas_deg_s {

@@ -3,28 +3,24 @@
 //! README's table (between the `approach-figures` markers) within 0.5 points (the run is seeded,
 //! so it matches exactly on any machine up to rounding).
 
+mod common;
+
 use vcane_eval::approach::{HANDS, INPUTS, approach_runs, evaluate_approaches, summarise_approaches};
-use vcane_eval::suite::{HandClass, Split, traces};
+use vcane_eval::suite::Split;
 
 #[test]
 fn readme_approach_figures_match_the_held_out_evaluation() {
-    let readme = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../../README.md")).unwrap();
-    let begin =
-        readme.find("<!-- approach-figures:begin -->").expect("README lacks the approach-figures table");
-    let end = readme.find("<!-- approach-figures:end -->").unwrap();
-    let mut hands: Vec<HandClass> = HANDS.to_vec();
-    if traces().unwrap().is_none() {
-        assert!(std::env::var("CI").as_deref() != Ok("true"), "CI=true but the hand-imu traces are absent");
-        eprintln!("SKIPPED: the walking-trace rows (../shared/data/hand-imu is absent)");
-        hands.retain(|h| *h != HandClass::WalkTrace);
-    }
+    let hands = common::hands_with_data(&HANDS);
     let runs: Vec<_> = hands.iter().flat_map(|&h| approach_runs(h, Split::HeldOut, 2)).collect();
     let scores = evaluate_approaches(&runs, &INPUTS).unwrap();
     let mut checked = 0;
-    for line in readme[begin..end].lines().filter(|l| l.starts_with("| ") && !l.contains("---")) {
-        let cells: Vec<&str> = line.trim_matches('|').split('|').map(str::trim).collect();
-        let Some(h) = hands.iter().copied().find(|h| Some(&h.name()) == cells.first()) else { continue };
-        let Some(i) = INPUTS.into_iter().find(|i| Some(&i.name()) == cells.get(1)) else { continue };
+    for cells in common::readme_rows("approach-figures") {
+        let Some(h) = hands.iter().copied().find(|h| Some(&h.name().to_string()) == cells.first()) else {
+            continue;
+        };
+        let Some(i) = INPUTS.into_iter().find(|i| Some(&i.name().to_string()) == cells.get(1)) else {
+            continue;
+        };
         let pct = |c: usize| -> f64 { cells[c].trim_end_matches('%').parse().unwrap() };
         let s = summarise_approaches(scores.iter().filter(|r| r.run.run.hand == h && r.input == i));
         for (what, ours, theirs) in [

@@ -3,26 +3,23 @@
 //! the README's table (between the `hazard-figures` markers) within 0.5 points (the run is
 //! seeded, so it matches exactly on any machine up to rounding).
 
+mod common;
+
 use vcane_eval::hazards::{HANDS, Input, evaluate_hazards, standard_runs, summarise_hazards};
-use vcane_eval::suite::{HandClass, Split, traces};
+use vcane_eval::suite::Split;
 
 #[test]
 fn readme_hazard_figures_match_the_held_out_evaluation() {
-    let readme = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../../README.md")).unwrap();
-    let begin = readme.find("<!-- hazard-figures:begin -->").expect("README lacks the hazard-figures table");
-    let end = readme.find("<!-- hazard-figures:end -->").unwrap();
-    let mut hands: Vec<HandClass> = HANDS.to_vec();
-    if traces().unwrap().is_none() {
-        assert!(std::env::var("CI").as_deref() != Ok("true"), "CI=true but the hand-imu traces are absent");
-        eprintln!("SKIPPED: the walking-trace rows (../shared/data/hand-imu is absent)");
-        hands.retain(|h| *h != HandClass::WalkTrace);
-    }
+    let hands = common::hands_with_data(&HANDS);
     let scores = evaluate_hazards(&standard_runs(&hands, Split::HeldOut, 2), &Input::ALL).unwrap();
     let mut checked = 0;
-    for line in readme[begin..end].lines().filter(|l| l.starts_with("| ") && !l.contains("---")) {
-        let cells: Vec<&str> = line.trim_matches('|').split('|').map(str::trim).collect();
-        let Some(h) = hands.iter().copied().find(|h| Some(&h.name()) == cells.first()) else { continue };
-        let Some(i) = Input::ALL.into_iter().find(|i| Some(&i.name()) == cells.get(1)) else { continue };
+    for cells in common::readme_rows("hazard-figures") {
+        let Some(h) = hands.iter().copied().find(|h| Some(&h.name().to_string()) == cells.first()) else {
+            continue;
+        };
+        let Some(i) = Input::ALL.into_iter().find(|i| Some(&i.name().to_string()) == cells.get(1)) else {
+            continue;
+        };
         let pct = |c: usize| -> f64 { cells[c].trim_end_matches('%').parse().unwrap() };
         let s = summarise_hazards(scores.iter().filter(|r| r.run.run.hand == h && r.input == i));
         for (what, ours, theirs) in [

@@ -4,36 +4,25 @@
 //! points of recall, of all edges and of the edges nearer than 3.5 m, 0.02 false features per
 //! sweep; the run is seeded, so it matches exactly on any machine up to rounding).
 
+mod common;
+
 use vcane_eval::detectors::standard_detectors;
-use vcane_eval::suite::{HandClass, SensorClass, Split, evaluate, suite, summarise, traces};
+use vcane_eval::suite::{HandClass, SensorClass, Split, evaluate, suite, summarise};
 
 #[test]
 fn readme_walking_figures_match_the_held_out_evaluation() {
-    let readme = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../../README.md")).unwrap();
-    let begin =
-        readme.find("<!-- walking-figures:begin -->").expect("README lacks the walking-figures table");
-    let end = readme.find("<!-- walking-figures:end -->").unwrap();
-    let mut hands = vec![HandClass::WalkGait];
-    match traces().unwrap() {
-        Some(_) => hands.push(HandClass::WalkTrace),
-        None => {
-            // Same rule as `shared_data_for_test`, kept here to name the rows skipped.
-            assert!(
-                std::env::var("CI").as_deref() != Ok("true"),
-                "CI=true but the hand-imu traces are absent"
-            );
-            eprintln!("SKIPPED: the walking-trace rows (../shared/data/hand-imu is absent)");
-        }
-    }
+    let hands = common::hands_with_data(&[HandClass::WalkGait, HandClass::WalkTrace]);
     let sensors = [SensorClass::Camera15, SensorClass::Camera30, SensorClass::Lidar100];
     let runs: Vec<_> =
         hands.iter().flat_map(|&h| suite(h, Split::HeldOut, &[20.0, 45.0], &sensors, 2)).collect();
     let dets = standard_detectors();
     let results = evaluate(&runs, &dets).unwrap();
     let mut checked = 0;
-    for line in readme[begin..end].lines().filter(|l| l.starts_with("| ") && !l.contains("---")) {
-        let cells: Vec<&str> = line.trim_matches('|').split('|').map(str::trim).collect();
-        let (Some(&det), Some(&hand)) = (cells.first(), cells.get(1)) else { continue };
+    for cells in common::readme_rows("walking-figures") {
+        let (Some(det), Some(hand)) = (cells.first().map(String::as_str), cells.get(1).map(String::as_str))
+        else {
+            continue;
+        };
         let Some(h) = hands.iter().copied().find(|h| h.name() == hand) else { continue };
         if !dets.iter().any(|d| d.name == det) {
             continue;
