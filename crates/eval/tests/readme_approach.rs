@@ -21,22 +21,19 @@ fn readme_approach_figures_match_the_held_out_evaluation() {
         let Some(i) = INPUTS.into_iter().find(|i| Some(&i.name().to_string()) == cells.get(1)) else {
             continue;
         };
-        let pct = |c: usize| -> f64 { cells[c].trim_end_matches('%').parse().unwrap() };
         let s = summarise_approaches(scores.iter().filter(|r| r.run.run.hand == h && r.input == i));
-        for (what, ours, theirs) in [
-            ("hazard told", 100.0 * s.told_share, pct(3)),
-            ("told as one hazard", 100.0 * s.one_id_share, pct(4)),
-            ("sweeps told / sweeps reaching it", 100.0 * s.legs_told_share, pct(5)),
-            ("final class right", 100.0 * s.final_right_share, pct(6)),
-            ("bare floor quiet", 100.0 * s.floor_quiet_share, pct(8)),
-        ] {
-            assert!(
-                (ours - theirs).abs() <= 0.5,
-                "{} / {}: {what} {ours:.1} % vs README {theirs}",
-                h.name(),
-                i.name()
-            );
-        }
+        let row = format!("{} / {}", h.name(), i.name());
+        common::assert_within(
+            &row,
+            0.5,
+            &[
+                ("hazard told", 100.0 * s.told_share, common::number(&cells[3])),
+                ("told as one hazard", 100.0 * s.one_id_share, common::number(&cells[4])),
+                ("sweeps told / sweeps reaching it", 100.0 * s.legs_told_share, common::number(&cells[5])),
+                ("final class right", 100.0 * s.final_right_share, common::number(&cells[6])),
+                ("bare floor quiet", 100.0 * s.floor_quiet_share, common::number(&cells[8])),
+            ],
+        );
         checked += 1;
     }
     assert!(checked >= 4, "only {checked} README rows checked");

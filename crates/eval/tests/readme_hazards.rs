@@ -20,20 +20,17 @@ fn readme_hazard_figures_match_the_held_out_evaluation() {
         let Some(i) = Input::ALL.into_iter().find(|i| Some(&i.name().to_string()) == cells.get(1)) else {
             continue;
         };
-        let pct = |c: usize| -> f64 { cells[c].trim_end_matches('%').parse().unwrap() };
         let s = summarise_hazards(scores.iter().filter(|r| r.run.run.hand == h && r.input == i));
-        for (what, ours, theirs) in [
-            ("first hazard right (final)", 100.0 * s.final_right_share, pct(3)),
-            ("first told right", 100.0 * s.first_right_share, pct(4)),
-            ("bare floor quiet", 100.0 * s.floor_quiet_share, pct(5)),
-        ] {
-            assert!(
-                (ours - theirs).abs() <= 0.5,
-                "{} / {}: {what} {ours:.1} % vs README {theirs}",
-                h.name(),
-                i.name()
-            );
-        }
+        let row = format!("{} / {}", h.name(), i.name());
+        common::assert_within(
+            &row,
+            0.5,
+            &[
+                ("first hazard right (final)", 100.0 * s.final_right_share, common::number(&cells[3])),
+                ("first told right", 100.0 * s.first_right_share, common::number(&cells[4])),
+                ("bare floor quiet", 100.0 * s.floor_quiet_share, common::number(&cells[5])),
+            ],
+        );
         checked += 1;
     }
     assert!(checked >= 6, "only {checked} README rows checked");

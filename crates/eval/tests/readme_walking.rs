@@ -27,24 +27,24 @@ fn readme_walking_figures_match_the_held_out_evaluation() {
         if !dets.iter().any(|d| d.name == det) {
             continue;
         }
-        let recall: f64 = cells[2].trim_end_matches('%').trim().parse().unwrap();
-        let false_per_sweep: f64 = cells[3].parse().unwrap();
         let s = summarise(results.iter().filter(|r| r.detector == det && r.run.hand == h));
-        assert!(
-            (100.0 * s.recall - recall).abs() <= 0.5,
-            "{det} / {hand}: recall {:.1} % vs README {recall}",
-            100.0 * s.recall
+        let row = format!("{det} / {hand}");
+        common::assert_within(
+            &row,
+            0.5,
+            &[
+                ("recall (%)", 100.0 * s.recall, common::number(&cells[2])),
+                (
+                    "recall of the edges nearer than 3.5 m (%)",
+                    100.0 * s.recall_near,
+                    common::number(&cells[6]),
+                ),
+            ],
         );
-        assert!(
-            (s.false_alarms_per_sweep - false_per_sweep).abs() <= 0.02,
-            "{det} / {hand}: {:.3} false per sweep vs README {false_per_sweep}",
-            s.false_alarms_per_sweep
-        );
-        let near: f64 = cells[6].trim_end_matches('%').trim().parse().unwrap();
-        assert!(
-            (100.0 * s.recall_near - near).abs() <= 0.5,
-            "{det} / {hand}: recall of the near edges {:.1} % vs README {near}",
-            100.0 * s.recall_near
+        common::assert_within(
+            &row,
+            0.02,
+            &[("false features a sweep", s.false_alarms_per_sweep, common::number(&cells[3]))],
         );
         checked += 1;
     }

@@ -29,3 +29,18 @@ pub fn hands_with_data(hands: &[HandClass]) -> Vec<HandClass> {
     }
     hands
 }
+
+/// A README cell as a number (a percentage without its sign).
+pub fn number(cell: &str) -> f64 {
+    cell.trim_end_matches('%')
+        .trim()
+        .parse()
+        .unwrap_or_else(|_| panic!("README cell {cell:?} is not a number"))
+}
+
+/// Each `(what, measured, README)` of a row within `tol` of each other.
+pub fn assert_within(row: &str, tol: f64, figures: &[(&str, f64, f64)]) {
+    for (what, ours, theirs) in figures {
+        assert!((ours - theirs).abs() <= tol, "{row}: {what} {ours:.3} vs README {theirs}");
+    }
+}
