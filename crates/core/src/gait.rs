@@ -19,7 +19,7 @@
 /// (`vcane eval --suite approach`: a still hand sweeping at 45 deg/s was taken to walk, so that
 /// every point moved by the walk assumed and a step took a new id on every sweep; with the
 /// acceleration only, 45 to 81 % of the hazards were told as one). Without one, the narrow
-/// band on the pitch rate is what a turnaround fills less ([`WALK_PITCH_BAND_RMS_RAD_S`]).
+/// band on the pitch rate is what a turnaround fills less (`WALK_PITCH_BAND_RMS_RAD_S`).
 #[derive(Clone, Copy, Debug, PartialEq, Default)]
 pub struct GaitDetector {
     last: Option<(f64, f64)>,
@@ -229,7 +229,7 @@ mod tests {
         let (span, rate, turn_s) = (50f64.to_radians(), 45f64.to_radians(), 0.3);
         let leg_s = span / rate;
         let pitches: std::vec::Vec<f64> = (0..300)
-            .scan((-1.2, 1.0), |(p, _), i| {
+            .scan(-1.2, |p, i| {
                 let t = i as f64 / 30.0;
                 // Time from the nearest turnaround, and which way the leg runs.
                 let u = t % (2.0 * leg_s);
