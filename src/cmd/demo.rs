@@ -82,10 +82,9 @@ fn print_hazards(seen: &[SeenHazard], told: &[Hazard], profile: &Profile, offset
             .collect();
         // Seen again on later sweeps: the same id told again, nearer as the walk goes on.
         let again: Vec<&Hazard> = told.iter().filter(|k| k.id == h.id && k.sightings > 1).collect();
-        let again = match (again.len(), again.last()) {
-            (0, _) | (_, None) => String::new(),
-            (n, Some(last)) => format!("; seen again {n} time(s), last at {:.2} m", last.distance_m),
-        };
+        let again = again.last().map_or(String::new(), |last| {
+            format!("; seen again {} time(s), last at {:.2} m", again.len(), last.distance_m)
+        });
         println!(
             "    {} at {:.2} m: told {} at {:.2} m after {:.0} ms{}{again}",
             truth_words(&s.hazard),

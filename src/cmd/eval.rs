@@ -258,9 +258,14 @@ fn run_approach(hands: &[HandClass], split: Split, seeds: u64, out: &std::path::
     eprintln!("  done in {:.1} s", t.elapsed().as_secs_f64());
     let md =
         format!("## Environment discovery across sweeps: approaches\n\n{}", report(&scores, &hands, &INPUTS));
+    publish(out, "approach", &md, &scores)
+}
+
+/// A suite's tables to standard output and `{stem}.md`, every run to `{stem}.json`.
+fn publish(out: &std::path::Path, stem: &str, md: &str, runs: &impl serde::Serialize) -> Result<()> {
     println!("{md}");
-    vcane_io::write_atomic(&out.join("approach.md"), md.as_bytes())?;
-    vcane_io::write_json_atomic(&out.join("approach.json"), &scores)?;
+    vcane_io::write_atomic(&out.join(format!("{stem}.md")), md.as_bytes())?;
+    vcane_io::write_json_atomic(&out.join(format!("{stem}.json")), runs)?;
     Ok(())
 }
 
@@ -277,10 +282,7 @@ fn run_hazards(hands: &[HandClass], split: Split, seeds: u64, out: &std::path::P
         "## Environment discovery: hazards on generated scenes\n\n{}",
         report(&scores, &hands, &Input::ALL)
     );
-    println!("{md}");
-    vcane_io::write_atomic(&out.join("hazards.md"), md.as_bytes())?;
-    vcane_io::write_json_atomic(&out.join("hazards.json"), &scores)?;
-    Ok(())
+    publish(out, "hazards", &md, &scores)
 }
 
 fn names() -> Vec<&'static str> {

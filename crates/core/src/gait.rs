@@ -112,22 +112,27 @@ impl GaitDetector {
             self.gains = (dt, [k(GAIT_LOW_PASS_S), k(0.3), k(ENERGY_S)]);
         }
         let [k_low, k_slow, k_energy] = self.gains.1;
-        // Two low-pass stages keep tremor (6-12 Hz) out; the slow one removes the sweep's rate.
         let rate = (pitch_rad - p0) / dt;
         let lp = |x: &mut [f64; 2], v: f64| {
             x[0] += k_low * (v - x[0]);
             x[1] += k_low * (x[0] - x[1]);
             x[1]
         };
-        let fast = lp(&mut self.rate_fast, rate);
-        self.rate_slow += k_slow * (fast - self.rate_slow);
-        let band = if self.quick { fast - self.rate_slow } else { self.band(dt, rate, Band::Rate) };
+        let band = if self.quick {
+            // Two low-pass stages keep tremor (6-12 Hz) out; the slow one removes the sweep's
+            // rate.
+            let fast = lp(&mut self.rate_fast, rate);
+            self.rate_slow += k_slow * (fast - self.rate_slow);
+            fast - self.rate_slow
+        } else {
+            self.band(dt, rate, Band::Rate)
+        };
         self.energy_rate += k_energy * (band * band - self.energy_rate);
         self.filled += k_energy * (1.0 - self.filled);
         let fill = if self.quick { self.filled } else { 1.0 };
         let rate_threshold = if self.quick { WALK_PITCH_RATE_RMS_RAD_S } else { WALK_PITCH_BAND_RMS_RAD_S };
-        let mut level = libm::sqrt(self.energy_rate / fill) / rate_threshold;
         self.levels[0] = libm::sqrt(self.energy_rate / fill);
+        let mut level = self.levels[0] / rate_threshold;
         if let Some([_, up]) = accel_m_s2 {
             // The quick detector keeps the low-pass, which settles sooner than the band-pass
             // rings up (`vcane eval --split tune`: with the band-pass the trackers' walking

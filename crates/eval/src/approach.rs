@@ -12,7 +12,10 @@ use vcane_sim::Profile;
 use vcane_sim::hazards::{SeenHazard, seen_hazards};
 
 use crate::error::EvalError;
-use crate::hazards::{HazardRun, Input, SceneClass, Told, discover, generate_scene, match_told, scene_runs};
+use crate::hazards::{
+    HazardRun, Input, SceneClass, Told, cm, discover, generate_scene, match_told, median, pct, scene_runs,
+    share,
+};
 use crate::suite::{HandClass, SensorClass, Split, first_seed};
 
 /// Full up-and-down cycles of an approach (six sweeps one way or the other).
@@ -45,7 +48,6 @@ impl ApproachScore {
     /// Distinct ids told for the hazard.
     pub fn ids(&self) -> Vec<u32> {
         let mut ids: Vec<u32> = self.told.iter().filter(|t| t.matched == Some(0)).map(|t| t.id).collect();
-        ids.dedup();
         ids.sort_unstable();
         ids.dedup();
         ids
@@ -201,13 +203,11 @@ pub fn summarise_approaches<'a>(scores: impl IntoIterator<Item = &'a ApproachSco
             None => {}
         }
     }
-    let share = |a: usize, b: usize| if b > 0 { a as f64 / b as f64 } else { 1.0 };
     s.told_share = share(told, s.hazard_approaches);
     s.one_id_share = share(one_id, told);
     s.legs_told_share = share(legs_told, legs);
     s.final_right_share = share(final_right, s.hazard_approaches);
-    errors.sort_by(f64::total_cmp);
-    s.median_distance_error_m = (!errors.is_empty()).then(|| errors[errors.len() / 2]);
+    s.median_distance_error_m = median(errors);
     s.floor_quiet_share = share(quiet, floors);
     s.others_per_approach = others as f64 / s.approaches.max(1) as f64;
     s.others_once_share = share(once, others);
@@ -219,7 +219,6 @@ pub fn report(scores: &[ApproachScore], hands: &[HandClass], inputs: &[Input]) -
     let mut md = String::from(
         "| hand | input | approaches | hazard told | told as one hazard | sweeps told / sweeps reaching it | final class right | distance err (cm) | bare floor quiet | others/approach | of them seen once |\n|---|---|---|---|---|---|---|---|---|---|---|\n",
     );
-    let pct = |v: f64| format!("{:.1}%", 100.0 * v);
     for &h in hands {
         for &i in inputs {
             let s = summarise_approaches(scores.iter().filter(|r| r.run.run.hand == h && r.input == i));
@@ -235,7 +234,7 @@ pub fn report(scores: &[ApproachScore], hands: &[HandClass], inputs: &[Input]) -
                 pct(s.one_id_share),
                 pct(s.legs_told_share),
                 pct(s.final_right_share),
-                s.median_distance_error_m.map_or("-".into(), |e| format!("{:.1}", 100.0 * e)),
+                cm(s.median_distance_error_m),
                 pct(s.floor_quiet_share),
                 s.others_per_approach,
                 pct(s.others_once_share),

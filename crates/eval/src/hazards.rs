@@ -404,8 +404,13 @@ pub struct HazardSummary {
     pub false_per_sweep: f64,
 }
 
-fn median(mut v: Vec<f64>) -> Option<f64> {
+pub(crate) fn median(mut v: Vec<f64>) -> Option<f64> {
     crate::suite::median(&mut v)
+}
+
+/// `a` of `b` (all of none: a share of nothing is whole).
+pub(crate) fn share(a: usize, b: usize) -> f64 {
+    if b > 0 { a as f64 / b as f64 } else { 1.0 }
 }
 
 /// Summarise scores (filter first).
@@ -464,7 +469,6 @@ pub fn summarise_hazards<'a>(scores: impl IntoIterator<Item = &'a HazardScore>) 
             }
         }
     }
-    let share = |a: usize, b: usize| if b > 0 { a as f64 / b as f64 } else { 1.0 };
     s.first_right_share = share(s.first_right, s.hazard_sweeps);
     s.final_right_share = share(s.final_right, s.hazard_sweeps);
     s.floor_quiet_share = share(s.floor_quiet, s.floor_sweeps);
@@ -499,11 +503,13 @@ pub fn standard_runs(hands: &[HandClass], split: Split, seeds: u64) -> Vec<Hazar
     hands.iter().flat_map(|&h| hazard_suite(h, split, &[20.0, 45.0], &sensors, seeds)).collect()
 }
 
-fn pct(v: f64) -> String {
+/// A share as a table cell ("12.3%").
+pub(crate) fn pct(v: f64) -> String {
     format!("{:.1}%", 100.0 * v)
 }
 
-fn cm(v: Option<f64>) -> String {
+/// A length in metres as a table cell in centimetres ("-" for none).
+pub(crate) fn cm(v: Option<f64>) -> String {
     v.map_or("-".into(), |v| format!("{:.1}", 100.0 * v))
 }
 

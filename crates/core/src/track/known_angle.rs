@@ -160,7 +160,7 @@ impl PlaneModel for KnownAngle {
 
     fn pass(&mut self, _pitch_rad: Option<f64>) {
         // A prediction changes nothing but the pending one: there is nothing to advance.
-        self.pending = None;
+        self.coast();
     }
 }
 
