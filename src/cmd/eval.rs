@@ -123,12 +123,13 @@ pub fn run(a: EvalArgs) -> Result<()> {
         );
         hands.retain(|h| *h != HandClass::WalkTrace);
     }
-    let (features, hazards, approach) = match a.suite.as_str() {
-        "all" => (true, true, true),
-        "features" => (true, false, false),
-        "hazards" => (false, true, false),
-        "approach" => (false, false, true),
-        other => bail!("--suite {other:?}: use features, hazards, approach or all"),
+    let (features, hazards, approach, crossing) = match a.suite.as_str() {
+        "all" => (true, true, true, true),
+        "features" => (true, false, false, false),
+        "hazards" => (false, true, false, false),
+        "approach" => (false, false, true, false),
+        "crossing" => (false, false, false, true),
+        other => bail!("--suite {other:?}: use features, hazards, approach, crossing or all"),
     };
     std::fs::create_dir_all(&a.out).with_context(|| format!("cannot create {}", a.out.display()))?;
     if hazards {
@@ -136,6 +137,9 @@ pub fn run(a: EvalArgs) -> Result<()> {
     }
     if approach {
         run_approach(&hands, split, a.seeds, &a.out)?;
+    }
+    if crossing {
+        run_crossing(&hands, split, a.seeds, &a.out)?;
     }
     if !features {
         return Ok(());
@@ -259,6 +263,23 @@ fn run_approach(hands: &[HandClass], split: Split, seeds: u64, out: &std::path::
     let md =
         format!("## Environment discovery across sweeps: approaches\n\n{}", report(&scores, &hands, &INPUTS));
     publish(out, "approach", &md, &scores)
+}
+
+/// The crossing suite: its table to standard output and `crossing.md`, every run to
+/// `crossing.json`.
+fn run_crossing(hands: &[HandClass], split: Split, seeds: u64, out: &std::path::Path) -> Result<()> {
+    use vcane_eval::crossing::{HANDS, INPUTS, crossing_runs, evaluate_crossings, report};
+    let hands: Vec<HandClass> = HANDS.iter().copied().filter(|h| hands.contains(h)).collect();
+    let runs: Vec<_> = hands.iter().flat_map(|&h| crossing_runs(h, split, seeds)).collect();
+    eprintln!("vcane eval: {} curb crossings x {} inputs", runs.len(), INPUTS.len());
+    let t = std::time::Instant::now();
+    let scores = evaluate_crossings(&runs, &INPUTS).map_err(anyhow::Error::msg)?;
+    eprintln!("  done in {:.1} s", t.elapsed().as_secs_f64());
+    let md = format!(
+        "## Environment discovery while walking over a curb: crossings\n\n{}",
+        report(&scores, &hands, &INPUTS)
+    );
+    publish(out, "crossing", &md, &scores)
 }
 
 /// A suite's tables to standard output and `{stem}.md`, every run to `{stem}.json`.

@@ -555,6 +555,40 @@ struct Known {
 }
 
 const KNOWN: usize = 8;
+
+/// A step the walk is carrying the user onto (or off): as the body rises with the feet by its
+/// height, the ground ahead seems to fall by as much, and falls back as the body comes down a
+/// curb (the simulator's walker goes up and down with the ground, `vcane_sim::ground`).
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Climb {
+    /// The step's height, metres (up positive), and its edge in the walk's frame.
+    rise_m: f64,
+    edge_walk_m: f64,
+    /// The seeming steps of the opposite sign it may still explain, metres.
+    left_m: f64,
+    /// Until when, seconds.
+    until_t_s: f64,
+}
+
+/// A known step is about to be climbed once its edge is this near the wrist in the walk's
+/// frame, metres (the feet are 0.3-0.4 m behind the wrist; the walk's frame runs ahead of a
+/// slow walker) ...
+const CLIMB_NEAR_M: f64 = 1.0;
+/// ... and the climb shows within this long of that, seconds (a stride, and the walking
+/// speed's error over a metre) ...
+const CLIMB_WINDOW_S: f64 = 3.0;
+/// ... once it has been seen on this many sweeps, or told this sure of it (a faint ghost seen
+/// once is no step to climb) ...
+const CLIMB_SIGHTINGS: u32 = 2;
+const CLIMB_CONFIDENCE: f64 = 0.6;
+/// ... as seeming steps adding up to at most this share of its height (the accelerometer's
+/// displacement follows part of the climb, and forgets it again).
+const CLIMB_SLACK: f64 = 1.5;
+/// The climb shows once the walk's frame has the wrist this near the step's edge, metres (not
+/// before: until then the step itself is seen again, from either side) ...
+const CLIMB_REACHED_M: f64 = 0.3;
+/// ... and each seeming step is at least this share of the climb's height.
+const CLIMB_LEAST: f64 = 0.35;
 /// The shortest tread of a stair, metres.
 const MIN_STAIR_RUN_M: f64 = 0.15;
 /// How many times longer a ramp must be while the user walks without an accelerometer
@@ -717,6 +751,9 @@ pub struct Discoverer {
     tilt_rad: f64,
     known: [Option<Known>; KNOWN],
     next_id: u32,
+    /// The step being climbed, and the last id whose climb was looked for.
+    climb: Option<Climb>,
+    climbed_id: u32,
 }
 
 impl Discoverer {
@@ -747,6 +784,8 @@ impl Discoverer {
             sweep: 0,
             known: [None; KNOWN],
             next_id: 1,
+            climb: None,
+            climbed_id: 0,
         }
     }
 
@@ -779,6 +818,7 @@ impl Discoverer {
         if let Some(t0) = self.last_t_s.replace(s.t_s) {
             self.walked_m += v * (s.t_s - t0).clamp(0.0, 0.5);
         }
+        self.watch_climb(s.t_s);
         let before = self.dir;
         if self.sweep_reversed(pitch) {
             // The sweep that ends is judged in its own direction, the next starts in the new one.
@@ -1361,6 +1401,13 @@ impl Discoverer {
         if libm::fabs(height) < self.cfg.min_step_m {
             return;
         }
+        if self.climb_echo(dz, edge, t_s) {
+            // The ground ahead is where it was; the user went up (or down) the step: this
+            // level is the reference now (a real step there, in the few seconds a climb takes,
+            // goes untold).
+            self.last_step = None;
+            return;
+        }
         let class = if height > 0.0 { HazardClass::StepUp } else { HazardClass::StepDown };
         // Stairs: a step of the same sign one short tread before, of a similar rise or (looking
         // down a stair, the beam's first landing is several treads down) a whole multiple of it.
@@ -1450,6 +1497,65 @@ impl Discoverer {
             steps: 1,
             run_sum_m: 0.0,
         });
+    }
+
+    /// While the user walks, a known step whose edge the walk reaches is about to be climbed.
+    fn watch_climb(&mut self, t_s: f64) {
+        if !self.gait.walking() {
+            return;
+        }
+        for kn in self.known.iter().flatten() {
+            let h = &kn.hazard;
+            let Some(rise_m) =
+                h.height_m.filter(|_| matches!(h.class, HazardClass::StepUp | HazardClass::StepDown))
+            else {
+                continue;
+            };
+            let sure = h.sightings >= CLIMB_SIGHTINGS || h.confidence >= CLIMB_CONFIDENCE;
+            if !sure || kn.edge_walk_m - self.walked_m > CLIMB_NEAR_M || h.id < self.climbed_id {
+                continue;
+            }
+            match self.climb.as_mut() {
+                // Seen again since its climb was looked for: the edge is where it was seen last.
+                Some(c) if h.id == self.climbed_id => {
+                    if c.edge_walk_m != kn.edge_walk_m {
+                        c.edge_walk_m = kn.edge_walk_m;
+                        c.until_t_s = t_s + CLIMB_WINDOW_S;
+                    }
+                }
+                _ => {
+                    self.climbed_id = h.id;
+                    self.climb = Some(Climb {
+                        rise_m,
+                        edge_walk_m: kn.edge_walk_m,
+                        left_m: CLIMB_SLACK * libm::fabs(rise_m),
+                        until_t_s: t_s + CLIMB_WINDOW_S,
+                    });
+                }
+            }
+        }
+    }
+
+    /// Whether a level `dz_m` off the reference, its edge at `edge_x_m`, is the ground ahead
+    /// seen from a body that has just climbed a known step (a change of the opposite sign, no
+    /// larger than the step, away from the step's own edge): then it is taken off what the
+    /// climb may still explain.
+    fn climb_echo(&mut self, dz_m: f64, edge_x_m: f64, t_s: f64) -> bool {
+        let (tol, walked_m) = (self.cfg.same_hazard_m, self.walked_m);
+        match self.climb.as_mut() {
+            Some(c)
+                if t_s <= c.until_t_s
+                    && walked_m >= c.edge_walk_m - CLIMB_REACHED_M
+                    && dz_m * c.rise_m < 0.0
+                    && libm::fabs(dz_m) <= c.left_m
+                    && libm::fabs(dz_m) >= CLIMB_LEAST * libm::fabs(c.rise_m)
+                    && libm::fabs(edge_x_m - c.edge_walk_m) > tol =>
+            {
+                c.left_m -= libm::fabs(dz_m);
+                true
+            }
+            _ => false,
+        }
     }
 
     /// A long sloped surface after the reference is a ramp.

@@ -14,6 +14,9 @@ pub enum EvalError {
     /// The real hand traces that do not load.
     #[error("the hand traces: {0}")]
     Traces(String),
+    /// A crossing run over a scene without a hazard.
+    #[error("scene {0} has no hazard to walk over")]
+    NothingToCross(&'static str),
     /// A chart that cannot be drawn.
     #[error("cannot draw {path}: {message}")]
     Draw {

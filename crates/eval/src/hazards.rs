@@ -353,6 +353,7 @@ pub fn scene_runs(
                             seed,
                             bob_peak_m: None,
                             wobble_rms_rad: None,
+                            cross_for_s: None,
                         };
                         out.push(HazardRun { class, run });
                     }

@@ -213,6 +213,11 @@ pub struct RunSpec {
     /// `None` draws it.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub wobble_rms_rad: Option<f64>,
+    /// Walking hands: walk on over the scene's first hazard, the body going up and down with
+    /// the ground, the feet reaching its edge this long before the walk ends, seconds (the
+    /// crossing suite); `None`: the walk ends at the scene's standing spot, every hazard ahead.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub cross_for_s: Option<f64>,
 }
 
 /// What a run's draw of the hand turned out to be.
@@ -229,6 +234,9 @@ pub struct Drawn {
     /// The first sample of each leg of the trajectory (a turnaround starts the next).
     #[serde(skip)]
     pub leg_starts: Vec<usize>,
+    /// A crossing: when the walker's feet reached the first hazard's edge, seconds.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub cross_t_s: Option<f64>,
 }
 
 fn draw(rng: &mut ChaCha8Rng, (lo, hi): (f64, f64)) -> f64 {
@@ -372,14 +380,32 @@ impl RunSpec {
             gait,
             seed: self.seed,
         };
+        let mut cross_t_s = None;
+        let mut ground = None;
         if self.hand.walks() {
             // The walker arrives at the scene's standing spot as the sweep ends, so every hazard
-            // stays ahead of the walk; the scene's first floor reaches back under the whole walk.
+            // stays ahead of the walk; or, crossing, walks on over the first hazard. The scene's
+            // first floor reaches back under the whole walk.
             let duration = Motion::new(cfg.clone())?.duration_s();
-            cfg.hand.wrist_x_m = d.wrist_x_m - walk_m_s * duration;
-            scene.extend_start_m(walk_m_s * duration + 1.0);
+            let end_x_m = match self.cross_for_s {
+                Some(after_s) => {
+                    let edge_x_m = vcane_sim::hazards::scene_hazards(&scene)
+                        .first()
+                        .map(|h| h.edge_x_m)
+                        .ok_or(EvalError::NothingToCross(self.scene))?;
+                    cross_t_s = Some(duration - after_s);
+                    ground = Some(vcane_sim::WalkedGround::of_scene(&scene));
+                    edge_x_m + vcane_sim::ground::FEET_BEHIND_WRIST_M + walk_m_s * after_s
+                }
+                None => d.wrist_x_m,
+            };
+            cfg.hand.wrist_x_m = end_x_m - walk_m_s * duration;
+            scene.extend_start_m(d.wrist_x_m - cfg.hand.wrist_x_m + 1.0);
         }
-        let motion = Motion::new(cfg)?;
+        let mut motion = Motion::new(cfg)?;
+        if let Some(g) = ground {
+            motion = motion.on_ground(g)?;
+        }
         let sampling = SamplingConfig { rate_hz: self.sensor.rate_hz(), ..Default::default() };
         let noise = NoiseConfig {
             range: self.sensor.range_noise(),
@@ -399,6 +425,7 @@ impl RunSpec {
                 walk_m_s,
                 trace: trace_name,
                 leg_starts,
+                cross_t_s,
             },
             scene,
         ))
@@ -462,6 +489,7 @@ pub fn suite(
                             seed,
                             bob_peak_m: None,
                             wobble_rms_rad: None,
+                            cross_for_s: None,
                         });
                     }
                 }

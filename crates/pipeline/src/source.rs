@@ -750,6 +750,8 @@ pub struct SimCamera {
     /// The exposure last told, and a sample held back while a new one is told first.
     told_exposure: Option<Exposure>,
     held: Option<vcane_sim::SimSample>,
+    /// Whether the simulated IMU reports the acceleration too.
+    has_accel: bool,
 }
 
 #[cfg(feature = "sim")]
@@ -776,6 +778,7 @@ impl SimCamera {
             max_integration_s: 0.9 / rate_hz,
             ..Default::default()
         });
+        let has_accel = profile.samples.iter().any(|s| s.measured.accel_m_s2.is_some());
         SimCamera {
             renderer: vcane_sim::sequence::FrameRenderer::new(scene, cfg, rate_hz),
             samples: profile.samples.into_iter(),
@@ -786,6 +789,7 @@ impl SimCamera {
             noise: DefaultNoise::camera(calib.model().sensor, "the calibration's sensor"),
             told_exposure: None,
             held: None,
+            has_accel,
         }
     }
 }
@@ -820,6 +824,9 @@ impl Source for SimCamera {
     }
     fn has_pitch(&self) -> bool {
         true
+    }
+    fn has_accel(&self) -> bool {
+        self.has_accel
     }
     fn default_noise(&self) -> Option<DefaultNoise> {
         Some(self.noise.clone())

@@ -3,7 +3,8 @@
 //! - [`scene`]: the world as a vertical section (TOML format documented there);
 //!   [`library`]: the built-in scenes.
 //! - [`motion`]: the hand pivoting the device (trajectory, wrist offset, tremor, walking).
-//! - [`gait`]: the walking hand's bob, surge and pitch wobble (real traces or parametric).
+//! - [`gait`]: the walking hand's bob, surge and pitch wobble (real traces or parametric);
+//!   [`ground`]: the curbs and steps a walker's body goes up and down with.
 //! - [`raycast`]: where the beam meets the scene.
 //! - [`noise`]: what a real sensor makes of the true range and pitch.
 //! - [`profile`]: sampled range profiles with their ground truth; [`hazards`]: the hazards a
@@ -15,6 +16,7 @@
 pub mod camera;
 pub mod error;
 pub mod gait;
+pub mod ground;
 pub mod hazards;
 pub mod library;
 pub mod motion;
@@ -26,6 +28,7 @@ pub mod sequence;
 
 pub use error::{FreeSpaceError, SimError};
 pub use gait::{Gait, GaitParams, GaitTrace};
+pub use ground::WalkedGround;
 pub use motion::{Hand, Motion, MotionConfig, Pose, Trajectory};
 pub use noise::{AccelNoise, ImuPart, NoiseConfig, PitchNoise, RangeNoise};
 pub use profile::{Profile, SamplingConfig, SimSample, Transition, TransitionKind, simulate};

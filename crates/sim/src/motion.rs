@@ -12,6 +12,7 @@ use rand_chacha::ChaCha8Rng;
 use std::f64::consts::TAU;
 
 use crate::gait::Gait;
+use crate::ground::{FEET_BEHIND_WRIST_M, WalkedGround};
 
 /// The shape of the pitch trajectory.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -235,6 +236,9 @@ pub struct Motion {
     speed_phase: f64,
     tremor: [(f64, f64, f64); 2], // (amplitude rad, frequency Hz, phase)
     duration_s: f64,
+    /// The ground the walker's body follows, and the body's height on it at t = 0; `None`: the
+    /// wrist keeps its height whatever it walks over (the scene keeps its hazards ahead).
+    ground: Option<(WalkedGround, f64)>,
 }
 
 impl Motion {
@@ -250,7 +254,7 @@ impl Motion {
         for c in &mut tremor {
             *c = (a, lo + (hi - lo) * rng.random::<f64>(), rng.random::<f64>() * TAU);
         }
-        let mut m = Motion { cfg, speed_phase, tremor, duration_s: 0.0 };
+        let mut m = Motion { cfg, speed_phase, tremor, duration_s: 0.0, ground: None };
         let total = m.path_length_rad();
         // progress(t) is monotone: bisect for the time at which the whole path is covered.
         let (mut lo, mut hi) = (0.0, 2.0 * total / m.cfg.omega_rad_s + 1.0);
@@ -260,6 +264,23 @@ impl Motion {
         }
         m.duration_s = hi;
         Ok(m)
+    }
+
+    /// The same motion, its walker's body going up and down with the ground under the feet
+    /// (a curb stepped onto lifts the wrist by its height over a stride). Refused when the walk
+    /// reaches a face too high to step onto.
+    pub fn on_ground(mut self, ground: WalkedGround) -> Result<Motion, SimError> {
+        let (start, end) = (self.feet_x_m(0.0), self.feet_x_m(self.duration_s));
+        ground.check_walk(start.min(end), start.max(end))?;
+        let h0 = ground.body_height_m(start);
+        self.ground = Some((ground, h0));
+        Ok(self)
+    }
+
+    /// Where the walker's feet are at `t_s`, metres.
+    fn feet_x_m(&self, t_s: f64) -> f64 {
+        let h = self.cfg.hand;
+        h.wrist_x_m + h.walk_speed_m_s * t_s - FEET_BEHIND_WRIST_M
     }
 
     /// The configuration.
@@ -327,7 +348,9 @@ impl Motion {
         }
         let h = self.cfg.hand;
         let (s, c) = pitch.sin_cos();
-        let wrist = [h.wrist_x_m + h.walk_speed_m_s * t_s + gait.forward_m, h.wrist_height_m + gait.up_m];
+        let climbed = self.ground.as_ref().map_or(0.0, |(g, h0)| g.body_height_m(self.feet_x_m(t_s)) - h0);
+        let wrist =
+            [h.wrist_x_m + h.walk_speed_m_s * t_s + gait.forward_m, h.wrist_height_m + gait.up_m + climbed];
         Pose {
             origin: [
                 wrist[0] + h.offset_forward_m * c - h.offset_up_m * s,
@@ -442,6 +465,35 @@ mod tests {
         let a = m.accel_m_s2(t);
         let rot = Motion::new(MotionConfig::ideal(1.0, -1.0, -0.2, 0.2)).unwrap().accel_m_s2(t);
         assert!((a[1] - rot[1] + 0.03 * w * w).abs() < 1e-3, "{a:?}");
+    }
+
+    #[test]
+    fn a_walker_stepping_onto_a_curb_is_lifted_by_it_and_the_accelerometer_feels_it() {
+        let scene = crate::Scene::from_toml(
+            "name = \"c\"\nstart = [-3.0, 0.0]\n[[segment]]\nkind = \"floor\"\nto = [1.5, 0.0]\n\
+             [[segment]]\nkind = \"curb\"\nto = [1.5, 0.15]\n[[segment]]\nkind = \"floor\"\nto = [9.0, 0.15]\n",
+            "test",
+        )
+        .unwrap();
+        let mut cfg = MotionConfig::ideal(1.0, -1.0, -0.2, 0.2);
+        cfg.hand.walk_speed_m_s = 1.0;
+        let flat = Motion::new(cfg.clone()).unwrap();
+        let m = Motion::new(cfg).unwrap().on_ground(crate::WalkedGround::of_scene(&scene)).unwrap();
+        let end = m.duration_s();
+        assert!((m.pose(0.0).origin[1] - flat.pose(0.0).origin[1]).abs() < 1e-12);
+        assert!((m.pose(end).origin[1] - flat.pose(end).origin[1] - 0.15).abs() < 1e-9);
+        // The feet (35 cm behind the wrist) reach the curb at t = 1.85 s: half-way up there.
+        let t = 1.5 + crate::ground::FEET_BEHIND_WRIST_M;
+        assert!((m.pose(t).origin[1] - flat.pose(t).origin[1] - 0.075).abs() < 1e-9);
+        // The vertical acceleration beyond the flat walk's integrates twice to the rise.
+        let dt = 1e-3;
+        let (mut v, mut z) = (0.0, 0.0);
+        for i in 0..(end / dt) as usize {
+            let t = i as f64 * dt;
+            v += (m.accel_m_s2(t)[1] - flat.accel_m_s2(t)[1]) * dt;
+            z += v * dt;
+        }
+        assert!((z - 0.15).abs() < 0.01 && v.abs() < 0.01, "z {z} v {v}");
     }
 
     #[test]
