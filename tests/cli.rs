@@ -225,11 +225,17 @@ fn figure1_and_demo_write_their_outputs() {
     }
     let text = stdout(&o);
     assert!(text.contains("hazards found") && text.contains("stage timings"), "{text}");
-    // The demo finds most of the walk's hazards with few false alarms.
+    // The demo's walker finds most of the walk's edges with few false alarms (a 15 Hz camera
+    // and a bobbing hand: the curb's far edges at 3.4 m are missed) ...
     let line = text.lines().find(|l| l.contains("hazards found")).unwrap();
     let nums: Vec<usize> = line.split(|c: char| !c.is_ascii_digit()).filter_map(|t| t.parse().ok()).collect();
     let (found, total, false_alarms) = (nums[0], nums[1], nums[2]);
-    assert!(found * 10 >= total * 9 && false_alarms <= 2, "{line}");
+    assert!(found * 10 >= total * 7 && false_alarms <= 2, "{line}");
+    // ... and is told the curb as a step up and the stairs as stairs, nothing else.
+    let told = |what: &str| text.lines().find(|l| l.trim_start().starts_with(what)).unwrap_or_default();
+    assert!(told("step up 15 cm").contains(": told step_up"), "{text}");
+    assert!(told("stairs up 5 x 17 cm").contains(": told stairs_up"), "{text}");
+    assert!(text.contains("2 of 2 hazards told") && text.contains(" 0 matching none"), "{text}");
     // Its recording replays exactly.
     let o = vcane(&["replay", demo.join("session.jsonl").to_str().unwrap()]);
     assert!(o.status.success() && stdout(&o).contains("reproduced exactly"), "{}", stdout(&o));

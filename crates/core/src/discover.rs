@@ -1218,7 +1218,10 @@ impl Discoverer {
         } else if envelope && face.told.is_none() {
             let slot = self.announce(HazardClass::StairsUp, edge, None, None, step, t_s, rise, out);
             face.told = slot.map(|k| (k, HazardClass::StairsUp));
-        } else if rise >= self.cfg.wall_rise_m && face.told.is_none() {
+        } else if rise >= self.cfg.wall_rise_m
+            && face.told.is_none()
+            && (fit.n >= 4 || slope >= STAIR_ENVELOPE_MAX_RAD)
+        {
             let slot = self.announce(HazardClass::Wall, edge, Some(rise), None, step, t_s, rise, out);
             face.told = slot.map(|k| (k, HazardClass::Wall));
         }
@@ -1263,8 +1266,17 @@ impl Discoverer {
         let Some(mut face) = self.face else { return };
         match face.told {
             Some((slot, HazardClass::Wall)) => {
-                self.refine(slot, HazardClass::Obstacle, None, None, step, t_s, out);
-                face.told = Some((slot, HazardClass::Obstacle));
+                // (A tread glimpsed part way up: a stair's, not an obstacle's top.)
+                let (class, steps) = match self.glimpsed_treads(&base, rise) {
+                    Some(k) => (HazardClass::StairsUp, Some(k)),
+                    None => (HazardClass::Obstacle, None),
+                };
+                if let (Some(k), Some(kn)) = (steps, self.known[slot].as_mut()) {
+                    // A stair's height is its rise.
+                    kn.hazard.height_m = Some(rise / k as f64);
+                }
+                self.refine(slot, class, steps, None, step, t_s, out);
+                face.told = Some((slot, class));
             }
             Some(_) => {}
             None => {
