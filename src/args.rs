@@ -5,8 +5,8 @@ use clap::Args;
 use vcane_core::Sensor;
 use vcane_pipeline::validate::{Limits, limits, parse};
 use vcane_sim::{
-    Hand, Motion, MotionConfig, NoiseConfig, PitchNoise, RangeNoise, SamplingConfig, Scene, Trajectory,
-    library,
+    AccelNoise, Gait, GaitParams, GaitTrace, Hand, ImuPart, Motion, MotionConfig, NoiseConfig, PitchNoise,
+    RangeNoise, SamplingConfig, Scene, Trajectory, library,
 };
 
 /// Parse a comma-separated list of numbers.
@@ -167,10 +167,21 @@ pub struct SimArgs {
     /// Sensor optical centre above the wrist axis, metres.
     #[arg(long, default_value_t = 0.0, value_name = "M", allow_hyphen_values = true, value_parser = InRange(limits::OFFSET_M))]
     pub offset_up_m: f64,
-    /// Forward walking speed during the pivot, metres per second.
-    #[arg(long, default_value_t = 0.0, value_name = "M_S")]
+    /// Forward walking speed during the pivot, metres per second (a walk: 0.5-1.5).
+    #[arg(long, default_value_t = 0.0, value_name = "M_S", value_parser = InRange(limits::WALK_M_S))]
     pub walk_m_s: f64,
-    /// RMS hand tremor in pitch, degrees (a few tenths is typical), at 8-12 Hz.
+    /// The walking hand's motion on top of the sweep: `none`, `model:STEP_HZ,BOB_CM,WOBBLE_DEG`
+    /// (a parametric gait: step frequency, peak vertical bob and RMS pitch wobble; a walk is
+    /// 1.6-2.2 Hz, 0-4 cm, 0-4 deg) or `trace:FILE[,START_S]` (a real hand-imu recording, its
+    /// bob, surge and wobble band-passed to 0.5-6 Hz, from START_S seconds into it).
+    #[arg(long, default_value = "none", value_name = "GAIT")]
+    pub gait: String,
+    /// The walker's body goes up and down with the ground under the feet (a curb stepped onto
+    /// lifts the wrist by its height over a stride); without, the wrist keeps its height.
+    #[arg(long)]
+    pub follow_ground: bool,
+    /// RMS hand tremor in pitch, degrees, at 8-12 Hz (measured: a few hundredths; 0.2-0.4 is a
+    /// shaky hand).
     #[arg(long, default_value_t = 0.0, value_name = "DEG", value_parser = InRange(limits::TREMOR_DEG))]
     pub tremor_deg: f64,
     /// Relative variation of angular speed within a sweep (0.2 = +-20%).
@@ -193,6 +204,24 @@ pub struct SimArgs {
     /// White noise on the reported pitch, degrees.
     #[arg(long, default_value_t = 0.0, value_name = "DEG")]
     pub gyro_noise_deg: f64,
+    /// The gyro whose angle random walk the reported pitch gets, from its datasheet's noise
+    /// density: `bmi160` (0.007 deg/s/sqrt(Hz)), `bmi088` (0.014), `icm42688` (0.0028), `none`.
+    #[arg(long, default_value = "none", value_name = "PART")]
+    pub imu: String,
+    /// The gyro's scale error (0.01: the pitch's change read 1 % too large), at most 0.1.
+    #[arg(long, default_value_t = 0.0, value_name = "FRACTION", allow_hyphen_values = true, value_parser = InRange(limits::GYRO_SCALE_ERROR))]
+    pub gyro_scale_error: f64,
+    /// How much older the IMU's readings are than the range sample they come with,
+    /// milliseconds (at most 100).
+    #[arg(long, default_value_t = 0.0, value_name = "MS", allow_hyphen_values = true, value_parser = InRange(limits::IMU_LAG_MS))]
+    pub imu_lag_ms: f64,
+    /// Also write the optical centre's linear acceleration (`acc_fwd_m_s2`, `acc_up_m_s2`, as a
+    /// fusion IMU reports it, gravity removed) with this white noise, m/s^2 (a MEMS part: 0.05).
+    #[arg(long, value_name = "SIGMA", value_parser = InRange(limits::ACCEL_NOISE_M_S2))]
+    pub accel_noise_m_s2: Option<f64>,
+    /// The accelerometer's bias, forward and up, m/s^2 (with `--accel-noise-m-s2`).
+    #[arg(long, default_value = "0,0", value_name = "FWD,UP", allow_hyphen_values = true)]
+    pub accel_bias_m_s2: String,
     /// No return beyond this range, metres.
     #[arg(long, default_value_t = 8.0, value_name = "M")]
     pub max_range_m: f64,
@@ -261,10 +290,16 @@ impl SimArgs {
             speed_variation_period_s: 1.5,
             tremor_rms_rad: self.tremor_deg.to_radians(),
             tremor_band_hz: (8.0, 12.0),
-            gait: vcane_sim::Gait::None,
+            gait: self.gait()?,
             seed: self.seed,
         };
-        let motion = Motion::new(cfg).map_err(anyhow::Error::msg).context("bad motion")?;
+        let mut motion = Motion::new(cfg).map_err(anyhow::Error::msg).context("bad motion")?;
+        if self.follow_ground {
+            motion = motion
+                .on_ground(vcane_sim::WalkedGround::of_scene(&scene))
+                .map_err(anyhow::Error::msg)
+                .context("--follow-ground")?;
+        }
         let sampling =
             SamplingConfig { rate_hz: self.rate_hz, max_range_m: self.max_range_m, ..Default::default() };
         let noise = NoiseConfig {
@@ -274,11 +309,90 @@ impl SimArgs {
             pitch: PitchNoise {
                 bias_rad_s: self.gyro_bias_deg_s.to_radians(),
                 sigma_rad: self.gyro_noise_deg.to_radians(),
-                ..Default::default()
+                arw_rad_s_rt_hz: self.imu_part()?.map_or(0.0, ImuPart::gyro_density_rad_s_rt_hz),
+                scale_error: self.gyro_scale_error,
+                lag_s: 1e-3 * self.imu_lag_ms,
             },
-            accel: None,
+            accel: self.accel()?,
             seed: self.seed,
         };
+        noise.validate().map_err(anyhow::Error::msg)?;
         Ok(SimSetup { scene, motion, sampling, noise })
+    }
+
+    /// `--gait`.
+    fn gait(&self) -> Result<Gait> {
+        let bad = |why: String| anyhow::anyhow!("--gait {}: {why}", self.gait);
+        let (kind, params) = self.gait.split_once(':').unwrap_or((self.gait.as_str(), ""));
+        Ok(match kind {
+            "none" if params.is_empty() => Gait::None,
+            "model" => {
+                let v = parse_list(params).map_err(bad)?;
+                let [step_hz, bob_cm, wobble_deg] = v[..] else {
+                    return Err(bad("expected model:STEP_HZ,BOB_CM,WOBBLE_DEG".into()));
+                };
+                for (what, value, lo, hi) in [
+                    ("step frequency", step_hz, 0.5, 4.0),
+                    ("bob", bob_cm, 0.0, 10.0),
+                    ("wobble", wobble_deg, 0.0, 10.0),
+                ] {
+                    if !(lo..=hi).contains(&value) {
+                        return Err(bad(format!("{what} {value} is outside {lo}..={hi}")));
+                    }
+                }
+                // Phases from the seed, the harmonic and surge as the evaluation's gait model.
+                let phase = |k: u64| ((self.seed.wrapping_mul(0x9e37_79b9) >> (8 * k)) % 628) as f64 / 100.0;
+                let bob_m = 0.01 * bob_cm;
+                Gait::Parametric(GaitParams {
+                    step_hz,
+                    vertical_peak_m: bob_m,
+                    harmonic: 0.25,
+                    surge_peak_m: 0.35 * bob_m,
+                    pitch_rms_rad: wobble_deg.to_radians(),
+                    phases: [phase(0), phase(1), phase(2), phase(3)],
+                })
+            }
+            "trace" => {
+                let (file, start) = params.rsplit_once(',').map_or((params, None), |(f, s)| (f, Some(s)));
+                let start_s = start
+                    .map_or(Ok(0.0), |s| parse_list(s).map(|v| v.first().copied().unwrap_or(0.0)))
+                    .map_err(bad)?;
+                let trace = GaitTrace::load(std::path::Path::new(file)).map_err(|e| bad(e.to_string()))?;
+                if !(0.0..trace.duration_s()).contains(&start_s) {
+                    return Err(bad(format!(
+                        "start {start_s} s is outside the trace's {:.1} s",
+                        trace.duration_s()
+                    )));
+                }
+                Gait::Trace { trace: std::sync::Arc::new(trace), start_s }
+            }
+            _ => return Err(bad("use none, model:STEP_HZ,BOB_CM,WOBBLE_DEG or trace:FILE[,START_S]".into())),
+        })
+    }
+
+    /// `--imu`.
+    fn imu_part(&self) -> Result<Option<ImuPart>> {
+        match self.imu.as_str() {
+            "none" => Ok(None),
+            p => ImuPart::parse(p).map(Some).ok_or_else(|| {
+                anyhow::anyhow!("--imu {p}: unknown part (use bmi160, bmi088, icm42688 or none)")
+            }),
+        }
+    }
+
+    /// `--accel-noise-m-s2` and `--accel-bias-m-s2`.
+    fn accel(&self) -> Result<Option<AccelNoise>> {
+        let bias = parse_list(&self.accel_bias_m_s2)
+            .map_err(|e| anyhow::anyhow!("--accel-bias-m-s2 {}: {e}", self.accel_bias_m_s2))?;
+        let [fwd, up] = bias[..] else {
+            bail!("--accel-bias-m-s2 {}: expected FWD,UP", self.accel_bias_m_s2);
+        };
+        if !(fwd.abs() <= 10.0 && up.abs() <= 10.0) {
+            bail!("--accel-bias-m-s2 {}: each must be within -10..=10 m/s^2", self.accel_bias_m_s2);
+        }
+        if self.accel_noise_m_s2.is_none() && (fwd, up) != (0.0, 0.0) {
+            bail!("--accel-bias-m-s2 needs --accel-noise-m-s2 (the acceleration columns)");
+        }
+        Ok(self.accel_noise_m_s2.map(|sigma_m_s2| AccelNoise { sigma_m_s2, bias_m_s2: [fwd, up] }))
     }
 }

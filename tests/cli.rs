@@ -168,6 +168,107 @@ fn profile_writes_csv_truth_and_plot_reproducibly() {
 }
 
 #[test]
+fn profile_simulates_a_walker_with_an_imu_whose_columns_the_detector_reads() {
+    let dir = tempfile::tempdir().unwrap();
+    let csv = dir.path().join("walk.csv");
+    let truth = dir.path().join("walk.json");
+    let walk = |extra: &[&str], out: &Path| {
+        let mut args = vec![
+            "profile",
+            "--scene",
+            "walk-curb-stairs",
+            "--trajectory",
+            "sweeps:3",
+            "--omega-deg-s",
+            "30",
+            "--offset-forward-m",
+            "0.12",
+            "--walk-m-s",
+            "0.7",
+            "--gyro-bias-deg-s",
+            "0.1",
+            "--accel-noise-m-s2",
+            "0.05",
+            "--out",
+        ];
+        args.push(out.to_str().unwrap());
+        args.extend_from_slice(extra);
+        vcane(&args)
+    };
+    let o = walk(
+        &[
+            "--gait",
+            "model:1.9,2.5,2",
+            "--follow-ground",
+            "--imu",
+            "bmi088",
+            "--truth",
+            truth.to_str().unwrap(),
+        ],
+        &csv,
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    let rows = read_csv(&csv);
+    assert_eq!(rows[0], ["t_s", "range_m", "pitch_rad", "acc_fwd_m_s2", "acc_up_m_s2"]);
+    // The walk crosses the curb at 4 m: the wrist ends 15 cm higher than it started, bobbing
+    // 2.5 cm on the way.
+    let t: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&truth).unwrap()).unwrap();
+    let s = t["samples"].as_array().unwrap();
+    let height = |x: &serde_json::Value| {
+        x["origin"][1].as_f64().unwrap() - 0.12 * x["true_pitch_rad"].as_f64().unwrap().sin()
+    };
+    let rise = height(&s[s.len() - 1]) - height(&s[0]);
+    assert!((rise - 0.15).abs() < 0.05, "the wrist rose {rise} m");
+    let o = vcane(&["detect", "--input", csv.to_str().unwrap(), "--model", "auto"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(stdout(&o).contains("\"hazard\":\"step_up\""), "{}", stdout(&o));
+
+    // Bad walks are refused, naming the option.
+    for (extra, says) in [
+        (&["--gait", "model:1.9,2.5"][..], "--gait model:1.9,2.5: expected model:STEP_HZ,BOB_CM,WOBBLE_DEG"),
+        (&["--gait", "model:9,2.5,2"][..], "step frequency 9 is outside"),
+        (&["--gait", "hop"][..], "--gait hop: use none"),
+        (&["--imu", "mpu6050"][..], "--imu mpu6050: unknown part"),
+        (&["--walk-m-s", "NaN"][..], "--walk-m-s"),
+        (&["--gyro-scale-error", "0.5"][..], "--gyro-scale-error"),
+        (&["--accel-bias-m-s2", "0.1"][..], "--accel-bias-m-s2 0.1: expected FWD,UP"),
+    ] {
+        let out = dir.path().join("bad.csv");
+        let o = walk(extra, &out);
+        assert!(!o.status.success() && stderr(&o).contains(says), "{extra:?}: {}", stderr(&o));
+        assert!(!out.exists(), "{extra:?}: nothing written on error");
+    }
+    // A walker who would walk into a wall is refused.
+    let o = vcane(&[
+        "profile",
+        "--scene",
+        "wall",
+        "--trajectory",
+        "sweeps:3",
+        "--walk-m-s",
+        "1.0",
+        "--follow-ground",
+        "--out",
+        dir.path().join("w.csv").to_str().unwrap(),
+    ]);
+    assert!(!o.status.success() && stderr(&o).contains("--follow-ground"), "{}", stderr(&o));
+    // A real hand-imu trace drives the hand.
+    if let Some(d) = vcane_eval::suite::shared_data_for_test("hand-imu") {
+        let trace = std::fs::read_dir(&d)
+            .unwrap()
+            .map(|e| e.unwrap().path())
+            .find(|p| p.extension().is_some_and(|x| x == "csv") && !p.to_string_lossy().contains("waypoints"))
+            .unwrap();
+        let spec = format!("trace:{},5", trace.display());
+        let out = dir.path().join("trace.csv");
+        let o = walk(&["--gait", &spec], &out);
+        assert!(o.status.success(), "{}", stderr(&o));
+        let o = walk(&["--gait", &format!("trace:{},99999", trace.display())], &out);
+        assert!(!o.status.success() && stderr(&o).contains("outside the trace"), "{}", stderr(&o));
+    }
+}
+
+#[test]
 fn profile_rejects_bad_scenes_and_impossible_geometry() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("p.csv");

@@ -131,6 +131,14 @@ pub mod limits {
 
     /// Sensor ahead of (negative: behind) the wrist axis.
     pub const OFFSET_M: Limits = Limits::closed(-1.0, 1.0, "m");
+    /// A simulated walker's speed.
+    pub const WALK_M_S: Limits = Limits::closed(0.0, 3.0, "m/s");
+    /// A simulated gyro's scale error.
+    pub const GYRO_SCALE_ERROR: Limits = Limits::closed(-0.1, 0.1, "");
+    /// How late a simulated IMU's readings are.
+    pub const IMU_LAG_MS: Limits = Limits::closed(-100.0, 100.0, "ms");
+    /// A simulated accelerometer's white noise.
+    pub const ACCEL_NOISE_M_S2: Limits = Limits::closed(0.0, 10.0, "m/s^2");
     /// Hand tremor a model allows or a simulation adds.
     pub const TREMOR_DEG: Limits = Limits::closed(0.0, 10.0, "deg");
     /// A tracker's process noise (relative step noise, or plane random walk per sqrt(rad)).
