@@ -1151,7 +1151,21 @@ impl Discoverer {
             && self.face.is_some_and(|f| f.told.is_none())
             && s.z_max < base.mean_z_m() + self.cfg.min_step_m
         {
-            // Back down on the floor's level after a short rise: that was no face (a bob).
+            // Back down on the floor's level after a short rise: that was no face (a bob) ...
+            if let Some(mut f) =
+                self.face.filter(|f| f.closed.is_some_and(|c| c.n >= 3) && s.x_max <= f.top.x_m)
+            {
+                // ... unless it is back on the floor in front of a face whose top it never
+                // reached, too soon for a level: the beam turned back down the face (a walker's
+                // sweep turning round on a curb at the end of its range).
+                if let Some(c) = f.closed.filter(|c| c.first.z_m - base.mean_z_m() >= self.cfg.min_step_m) {
+                    // Its riser fell between samples: the edge lies between the floor's last
+                    // return and the face's first.
+                    f.edge_x_m = 0.5 * (f.edge_x_m + c.first.x_m);
+                    self.face = Some(f);
+                }
+                self.face_without_top(&base, f.rise_m(&base), step, t_s, out);
+            }
             self.face = None;
         }
         let outward = self.outward();
@@ -2157,6 +2171,28 @@ mod tests {
         pitches.extend((1..=20).map(|k| -35.0 + 0.5 * k as f64));
         let told = sweep_pitches(&ground, &pitches, 0.0625, &[]);
         assert_eq!(classes(&told), [HazardClass::StepDown], "{told:?}");
+    }
+
+    #[test]
+    fn a_curb_the_sweep_turns_round_on_at_the_end_of_its_range_is_told() {
+        // A 15 cm curb 3.3 m ahead, the sweep turning round 2 deg past where the beam meets it,
+        // returns beyond 3.6 m lost (a camera's window): a few returns on the curb's top, then
+        // the floor again on the way back, too soon for a level. Told, not taken for a bob.
+        let ground = [(0.0, 0.0), (3.3, 0.0), (3.3, 0.15), (12.0, 0.15)];
+        let mut pitches: std::vec::Vec<f64> = (0..=28).map(|k| -70.0 + 2.0 * k as f64).collect();
+        pitches.extend([-13.0, -12.5, -12.5, -13.0, -14.0, -16.0, -19.0, -23.0, -27.0, -31.0, -35.0]);
+        let lost: std::vec::Vec<(usize, f64)> = pitches
+            .iter()
+            .enumerate()
+            .filter(|(_, p)| cast(p.to_radians(), &ground).is_none_or(|r| r > 3.6))
+            .map(|(k, _)| (k, f64::NAN))
+            .collect();
+        let told = sweep_pitches(&ground, &pitches, 1.0 / 15.0, &lost);
+        let curb = told.iter().find(|h| (h.distance_m - 3.3).abs() < 0.4);
+        assert!(
+            curb.is_some_and(|h| matches!(h.class, HazardClass::StepUp | HazardClass::Unknown)),
+            "{told:?}"
+        );
     }
 
     #[test]
