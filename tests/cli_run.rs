@@ -54,6 +54,39 @@ fn run_records_and_replay_reproduces_even_when_cut_short() {
 }
 
 #[test]
+fn a_simulated_walker_runs_the_tracker_that_follows_a_walking_hand() {
+    let dir = tempfile::tempdir().unwrap();
+    let rec = dir.path().join("s.jsonl");
+    let feats = dir.path().join("f.jsonl");
+    let o = vcane(&[
+        "run",
+        "--source",
+        "sim-walk:curb-up",
+        "--cue",
+        "none",
+        "--record",
+        p(&rec),
+        "--features",
+        p(&feats),
+    ]);
+    assert!(o.status.success(), "{}", err(&o));
+    assert!(
+        err(&o).contains("tracker: pitch-accel (auto: the samples carry the pitch and the acceleration)"),
+        "{}",
+        err(&o)
+    );
+    // The walker is told the curb ahead as a step up (the session records it).
+    let f = std::fs::read_to_string(&rec).unwrap();
+    assert!(f.contains("\"rec\":\"hazard\",\"hazard\":\"step_up\""), "{f}");
+    assert!(std::fs::read_to_string(&feats).unwrap().contains("\"kind\""));
+    let o = vcane(&["replay", p(&rec)]);
+    assert!(o.status.success() && out(&o).contains("reproduced exactly"), "{}{}", out(&o), err(&o));
+    // An unknown scene is named.
+    let o = vcane(&["run", "--source", "sim-walk:nope", "--cue", "none"]);
+    assert!(!o.status.success() && err(&o).contains("no built-in scene"), "{}", err(&o));
+}
+
+#[test]
 fn csv_source_detect_and_config_errors() {
     let dir = tempfile::tempdir().unwrap();
     let csv = dir.path().join("p.csv");

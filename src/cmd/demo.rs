@@ -11,18 +11,18 @@ use vcane_pipeline::source::SimCamera;
 use vcane_pipeline::{Config, RunOptions};
 use vcane_sim::hazards::{SeenHazard, TrueHazard};
 use vcane_sim::sequence::{SequenceConfig, true_line};
-use vcane_sim::{
-    Hand, Motion, MotionConfig, NoiseConfig, PitchNoise, Profile, SamplingConfig, Trajectory, TransitionKind,
-};
+use vcane_sim::{NoiseConfig, Profile, SamplingConfig, TransitionKind, presets};
 
 use crate::cmd::hazard_cues::{self, Discovery};
 
-/// Run the demonstration on built-in simulated data: a person walks towards a 15 cm curb and,
-/// beyond it, five steps up, sweeping a hand-held device (sensor 12 cm ahead of the wrist, hand
-/// tremor, a slightly drifting gyro) like a cane. The simulated device is assembled with a small
-/// misalignment; it first calibrates itself on a wall at known distances, then every camera
-/// frame of the walk goes through spot detection, light compensation and ranging, the range
-/// profile through the known-angle tracker, and the features become cues.
+/// Run the demonstration on built-in simulated data: a person walks towards a 15 cm curb, up
+/// onto it and on towards five steps up, sweeping a hand-held device like a cane (their hand
+/// bobbing and wobbling with each step, the sensor 12 cm ahead of the wrist, an IMU's drifting
+/// pitch and its acceleration). The simulated device is assembled with a small misalignment; it
+/// first calibrates itself on a wall at known distances, then every camera frame of the walk
+/// goes through spot detection, light compensation and ranging, the range profile through the
+/// tracker that follows a walking hand (`pitch-accel`), and the features and hazards become
+/// cues.
 ///
 /// Writes into `--out`: `cues.wav` (the cue track), `hazard-cues.wav` (the same with the
 /// hazards' patterns), `profile.svg` (ranges, features, truth), `session.jsonl` (the recording
@@ -38,16 +38,9 @@ pub struct DemoArgs {
     seed: u64,
 }
 
-/// The simulated device's sensor ahead of the wrist, metres.
-const DEMO_OFFSET_M: f64 = 0.12;
-
-/// The walk: its speed, metres a second ...
-const DEMO_WALK_M_S: f64 = 0.7;
-/// ... the sweeps the hand makes on the way, and their angular speed, degrees a second ...
+/// The walk ([`vcane_sim::presets`]): its sweeps, and where it stops: this far before the
+/// stairs' first riser (at `DEMO_STAIRS_X_M` in the built-in scene), metres.
 const DEMO_SWEEPS: u32 = 5;
-const DEMO_OMEGA_DEG_S: f64 = 30.0;
-/// ... and where it stops: this far before the stairs' first riser (at `DEMO_STAIRS_X_M` in the
-/// built-in scene), metres.
 const DEMO_STOP_M: f64 = 1.0;
 const DEMO_STAIRS_X_M: f64 = 8.0;
 
@@ -152,67 +145,26 @@ pub fn run(a: DemoArgs) -> Result<()> {
         fitted.fit.map_or(0.0, |f| f.rms_px)
     );
     // The walk: a person at a cautious walking pace, the hand bobbing and wobbling with each
-    // step, the body stepping up onto the curb.
+    // step, the body stepping up onto the curb, to DEMO_STOP_M before the stairs.
     let mut scene = scene;
-    let d = scene.device;
-    let config_of = |wrist_x_m: f64| MotionConfig {
-        hand: Hand {
-            wrist_x_m,
-            wrist_height_m: d.wrist_height_m,
-            offset_forward_m: DEMO_OFFSET_M,
-            offset_up_m: 0.0,
-            walk_speed_m_s: DEMO_WALK_M_S,
-        },
-        trajectory: Trajectory::Sweeps { count: DEMO_SWEEPS },
-        pitch_start_rad: d.pitch_start_deg.to_radians(),
-        pitch_end_rad: d.pitch_end_deg.to_radians(),
-        omega_rad_s: DEMO_OMEGA_DEG_S.to_radians(),
-        speed_variation: 0.15,
-        speed_variation_period_s: 1.5,
-        tremor_rms_rad: 0.03f64.to_radians(),
-        tremor_band_hz: (6.0, 12.0),
-        gait: vcane_sim::Gait::Parametric(vcane_sim::GaitParams {
-            step_hz: 1.9,
-            vertical_peak_m: 0.025,
-            harmonic: 0.25,
-            surge_peak_m: 0.008,
-            pitch_rms_rad: 2f64.to_radians(),
-            phases: [0.4, 1.9, 2.8, 5.1],
-        }),
-        seed: a.seed,
-    };
-    // Started where the walk ends DEMO_STOP_M before the stairs' first riser.
-    let duration_s = Motion::new(config_of(0.0)).map_err(anyhow::Error::msg)?.duration_s();
-    let wrist_x0_m = DEMO_STAIRS_X_M - DEMO_STOP_M - DEMO_WALK_M_S * duration_s;
-    scene.extend_start_m(-wrist_x0_m);
-    let ground = vcane_sim::WalkedGround::of_scene(&scene);
-    let motion =
-        Motion::new(config_of(wrist_x0_m)).and_then(|m| m.on_ground(ground)).map_err(anyhow::Error::msg)?;
+    let motion = presets::cane_walk(&mut scene, DEMO_STAIRS_X_M - DEMO_STOP_M, DEMO_SWEEPS, a.seed)
+        .map_err(anyhow::Error::msg)?;
     let sampling = SamplingConfig { rate_hz: 15.0, ..SamplingConfig::default() };
-    // A BMI160-class IMU with its fusion's pitch and linear acceleration, 5 ms older than the
-    // camera's frames.
-    let part = vcane_sim::ImuPart::Bmi160;
-    let noise = NoiseConfig {
-        pitch: PitchNoise {
-            bias_rad_s: 0.1f64.to_radians(),
-            sigma_rad: 0.02f64.to_radians(),
-            arw_rad_s_rt_hz: part.gyro_density_rad_s_rt_hz(),
-            scale_error: 0.005,
-            lag_s: 0.005,
-        },
-        accel: Some(vcane_sim::AccelNoise { sigma_m_s2: 0.05, bias_m_s2: [0.03, -0.02] }),
-        seed: a.seed,
-        ..NoiseConfig::EXACT
-    };
+    let (pitch, accel) = presets::mems_imu();
+    let noise = NoiseConfig { pitch, accel: Some(accel), seed: a.seed, ..NoiseConfig::EXACT };
     let profile = vcane_sim::simulate(&scene, &motion, &sampling, &noise).map_err(anyhow::Error::msg)?;
     let truth = profile.transitions.clone();
     let sim_profile = profile.clone();
     let n = profile.samples.len();
     println!(
-        "  walk: {:.1} s, {} frames at 15 Hz, {DEMO_SWEEPS} sweeps at {DEMO_OMEGA_DEG_S} deg/s, walking at {DEMO_WALK_M_S} m/s \
-         (1.9 Hz steps: 2.5 cm of bob, 2 deg of wobble; up the curb with the body), an IMU's pitch and acceleration",
+        "  walk: {:.1} s, {n} frames at 15 Hz, {DEMO_SWEEPS} sweeps at {} deg/s, walking at {} m/s ({} Hz steps: \
+         {:.1} cm of bob, {} deg of wobble; up the curb with the body), an IMU's pitch and acceleration",
         motion.duration_s(),
-        n,
+        presets::OMEGA_DEG_S,
+        presets::WALK_M_S,
+        presets::STEP_HZ,
+        100.0 * presets::BOB_PEAK_M,
+        presets::WOBBLE_DEG,
     );
     let bar = indicatif::ProgressBar::new(n as u64);
     let bar2 = bar.clone();
@@ -306,7 +258,7 @@ pub fn run(a: DemoArgs) -> Result<()> {
         vcane_io::features::write_events(w, &report.features, &hazards)
     })?;
     let seen = vcane_sim::hazards::seen_hazards(&scene, &sim_profile);
-    print_hazards(&seen, &hazards, &sim_profile, DEMO_OFFSET_M);
+    print_hazards(&seen, &hazards, &sim_profile, presets::OFFSET_M);
     hazard_cues::render_wav(
         &a.out.join("hazard-cues.wav"),
         &samples,

@@ -25,7 +25,7 @@ use crate::args::InRange;
 /// printed; the exit status is 0, or 130 when no sample had arrived yet. A second signal ends
 /// vcane at once.
 ///
-/// SRC: `sim:SCENE`, `sim-camera:SCENE`, `frames:DIR` or `raw:WxH` (with `--calib`), `csv:FILE`, `tfluna:PORT`,
+/// SRC: `sim:SCENE` (a standing hand), `sim-walk:SCENE` (a walker with an IMU's acceleration), `sim-camera:SCENE`, `frames:DIR` or `raw:WxH` (with `--calib`), `csv:FILE`, `tfluna:PORT`,
 /// `tfmini-s:PORT`, `tfmini-plus:PORT` (serial 1-D lidars, e.g. /dev/ttyUSB0), `replay:FILE`.
 /// SINK: `wav:FILE`, `audio`, `serial:PORT` (vibration board), `terminal`, `none`.
 #[derive(Args)]

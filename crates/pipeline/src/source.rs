@@ -1,7 +1,8 @@
 //! Where range samples come from. Every source ends in the same [`RangeSample`] stream; the
 //! tracker and cues never know which one it was.
 //!
-//! `SRC` on the command line: `sim:SCENE` (the simulator, direct range), `sim-camera:SCENE` (the
+//! `SRC` on the command line: `sim:SCENE` (the simulator, direct range, a standing hand),
+//! `sim-walk:SCENE` (the same for a walker with an IMU's pitch and acceleration), `sim-camera:SCENE` (the
 //! simulator's camera frames through the ranging pipeline of a self-calibrated device), `csv:FILE` (a
 //! range-profile CSV), `frames:DIR` and `raw:WxH` (camera frames through the ranging pipeline,
 //! with `--calib`), `tfluna:PORT`, `tfmini-s:PORT`, `tfmini-plus:PORT` (serial 1-D lidars),
@@ -649,11 +650,32 @@ pub fn simulated_profile(
     Ok(vcane_sim::simulate(scene, &motion, &SamplingConfig::default(), &noise)?)
 }
 
+#[cfg(feature = "sim")]
+/// A simulated cane user walking up to `scene`'s standing spot, six sweeps
+/// ([`vcane_sim::presets`]: bob, wobble, the body going up and down with the ground, a MEMS
+/// IMU's pitch and acceleration); camera noise, 0.4 % spurious returns and 1 % dropouts.
+pub fn simulated_walk(scene: &vcane_sim::Scene, seed: u64) -> Result<vcane_sim::Profile, SourceError> {
+    use vcane_sim::{NoiseConfig, RangeNoise, SamplingConfig, presets};
+    let mut scene = scene.clone();
+    let end_m = scene.device.wrist_x_m;
+    let motion = presets::cane_walk(&mut scene, end_m, 3, seed)?;
+    let (pitch, accel) = presets::mems_imu();
+    let noise = NoiseConfig {
+        range: RangeNoise::Camera { sensor: vcane_core::Sensor::PROTOTYPE, sigma_px: 0.25, quantise: false },
+        outlier_rate: 0.004,
+        dropout_rate: 0.01,
+        pitch,
+        accel: Some(accel),
+        seed,
+    };
+    Ok(vcane_sim::simulate(&scene, &motion, &SamplingConfig::default(), &noise)?)
+}
+
 /// Build the source named by `spec`.
 pub fn open(spec: &str, opts: &SourceOptions) -> Result<Box<dyn Source>, SourceError> {
     let bad = |why: &str| SourceError::Spec { spec: spec.into(), why: why.into() };
     let (kind, arg) = spec.split_once(':').ok_or_else(|| {
-        bad("use sim:SCENE, sim-camera:SCENE, csv:FILE, frames:DIR, raw:WxH, tfluna:PORT, tfmini-s:PORT, tfmini-plus:PORT or replay:FILE")
+        bad("use sim:SCENE, sim-walk:SCENE, sim-camera:SCENE, csv:FILE, frames:DIR, raw:WxH, tfluna:PORT, tfmini-s:PORT, tfmini-plus:PORT or replay:FILE")
     })?;
     let calib = || -> Result<Calibration, SourceError> {
         let p = opts.calib.as_ref().ok_or_else(|| bad("camera sources need --calib FILE.json"))?;
@@ -662,7 +684,7 @@ pub fn open(spec: &str, opts: &SourceOptions) -> Result<Box<dyn Source>, SourceE
     let rate = opts.rate_hz.unwrap_or(15.0);
     Ok(match kind {
         #[cfg(not(feature = "sim"))]
-        "sim" | "sim-camera" => {
+        "sim" | "sim-walk" | "sim-camera" => {
             return Err(bad("this vcane was built without the simulator (feature `sim`)"));
         }
         #[cfg(feature = "sim")]
@@ -670,6 +692,12 @@ pub fn open(spec: &str, opts: &SourceOptions) -> Result<Box<dyn Source>, SourceE
             let sc = vcane_sim::library::load(arg)?;
             let noise = DefaultNoise::camera(vcane_core::Sensor::PROTOTYPE, "the simulated prototype camera");
             Box::new(VecSource::new(simulated_profile(&sc, 1, true)?.measured(), true).with_noise(noise))
+        }
+        #[cfg(feature = "sim")]
+        "sim-walk" => {
+            let sc = vcane_sim::library::load(arg)?;
+            let noise = DefaultNoise::camera(vcane_core::Sensor::PROTOTYPE, "the simulated prototype camera");
+            Box::new(VecSource::new(simulated_walk(&sc, 1)?.measured(), true).with_noise(noise))
         }
         #[cfg(feature = "sim")]
         "sim-camera" => {

@@ -6,7 +6,8 @@
 //! - [`gait`]: the walking hand's bob, surge and pitch wobble (real traces or parametric);
 //!   [`ground`]: the curbs and steps a walker's body goes up and down with.
 //! - [`raycast`]: where the beam meets the scene.
-//! - [`noise`]: what a real sensor makes of the true range and pitch.
+//! - [`noise`]: what a real sensor makes of the true range and pitch; [`presets`]: a cane
+//!   user's walk and a MEMS IMU, ready-made.
 //! - [`profile`]: sampled range profiles with their ground truth; [`hazards`]: the hazards a
 //!   scene holds and which of them a sweep reaches.
 //! - [`camera`]: 8-bit camera frames of the laser return (renderer, misaligned devices,
@@ -21,6 +22,7 @@ pub mod hazards;
 pub mod library;
 pub mod motion;
 pub mod noise;
+pub mod presets;
 pub mod profile;
 pub mod raycast;
 pub mod scene;
