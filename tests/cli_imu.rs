@@ -194,8 +194,13 @@ fn tfluna_and_bno08x_rvc_find_the_curb_with_the_pitch_and_the_acceleration() {
     assert!(err.contains("IMU bno08x-rvc") && err.contains("checksum errors"), "{err}");
     // The curb, both ways, and nothing else: the features sit at the edge's angle (the beam
     // meets the edge 1 m down and 1.6 m ahead at atan(1 / 1.6) = 32 deg below the horizon).
-    let feats: Vec<serde_json::Value> =
-        r.features.lines().map(|l| serde_json::from_str(l).unwrap()).collect();
+    // (The hazards told are lines of their own in the same file.)
+    let feats: Vec<serde_json::Value> = r
+        .features
+        .lines()
+        .map(|l| serde_json::from_str::<serde_json::Value>(l).unwrap())
+        .filter(|f| f.get("kind").is_some())
+        .collect();
     for f in &feats {
         let p = f["pitch_rad"].as_f64().unwrap();
         assert!((p - (-1f64).atan2(1.6)).abs() < 3f64.to_radians(), "{f}");

@@ -78,7 +78,9 @@ fn a_simulated_walker_runs_the_tracker_that_follows_a_walking_hand() {
     // The walker is told the curb ahead as a step up (the session records it).
     let f = std::fs::read_to_string(&rec).unwrap();
     assert!(f.contains("\"rec\":\"hazard\",\"hazard\":\"step_up\""), "{f}");
-    assert!(std::fs::read_to_string(&feats).unwrap().contains("\"kind\""));
+    // The features file has them too, beside the features.
+    let f = std::fs::read_to_string(&feats).unwrap();
+    assert!(f.contains("\"kind\"") && f.contains("\"hazard\":\"step_up\""), "{f}");
     let o = vcane(&["replay", p(&rec)]);
     assert!(o.status.success() && out(&o).contains("reproduced exactly"), "{}{}", out(&o), err(&o));
     // An unknown scene is named.

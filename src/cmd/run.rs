@@ -39,7 +39,8 @@ pub struct RunArgs {
     /// Record inputs and outputs to this session file (JSON Lines) for `vcane replay`.
     #[arg(long, value_name = "FILE")]
     record: Option<PathBuf>,
-    /// Write detected features here (JSON Lines).
+    /// Write detected features and the hazards told here (JSON Lines, as `vcane detect` writes
+    /// them).
     #[arg(long, value_name = "FILE.jsonl")]
     features: Option<PathBuf>,
     /// Stop after this many seconds.

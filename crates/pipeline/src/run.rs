@@ -417,6 +417,19 @@ fn event_name(e: Event) -> &'static str {
     vcane_io::actuator::pattern_name(e)
 }
 
+/// A hazard's line in the features file, beside the features (as `vcane detect` writes them).
+fn write_hazard(
+    out: &mut Option<vcane_io::atomic::AtomicFile>,
+    h: &vcane_core::discover::Hazard,
+    report: &mut RunReport,
+) {
+    if let Some(out) = out.as_mut()
+        && let Err(e) = vcane_io::features::write_hazard_line(out.writer(), h)
+    {
+        report.error.get_or_insert(format!("cannot write the features: {e}"));
+    }
+}
+
 /// Features and cue triggers `(time, event)` of an offline run.
 pub type Outputs = (Vec<Feature>, Vec<(f64, Event)>);
 
@@ -704,6 +717,7 @@ pub fn run(
                     if opts.keep_events {
                         report.hazards.push(*h);
                     }
+                    write_hazard(&mut features_out, h, &mut report);
                     record(Record::Hazard(HazardRecord::from(h)), &mut report);
                     record(
                         Record::Cue { t_s: s.t_s, event: event_name(Event::Hazard(h.class)).into() },
@@ -773,6 +787,7 @@ pub fn run(
         if opts.keep_events {
             report.hazards.push(*h);
         }
+        write_hazard(&mut features_out, h, &mut report);
         record(Record::Hazard(HazardRecord::from(h)), &mut report);
         record(Record::Cue { t_s: last_t, event: event_name(Event::Hazard(h.class)).into() }, &mut report);
         send(last_t, Msg::Hazard(*h));
