@@ -1398,7 +1398,11 @@ impl Discoverer {
         }
         // The user's view: the height of the far side over the near one.
         let height = if outward { dz } else { -dz };
-        let edge = if !outward {
+        let edge = if !outward && height > 0.0 && base.last.x_m > s.x_max {
+            // Coming back down off a step up, the edge is hidden too: between the floor's far
+            // end and the step's nearest return.
+            0.5 * (s.x_max + base.last.x_m)
+        } else if !outward {
             s.x_max
         } else if height < 0.0 {
             // Looking over a step down, the edge is hidden: it lies between the reference's last
