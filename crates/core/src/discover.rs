@@ -35,7 +35,9 @@
 //! same hazard: its id is kept, its confidence grows, and it is told again once a sweep with
 //! its distance now and the sweeps it was seen on (so the cue's urgency follows it as the user
 //! nears). One not seen again for `KNOWN_MEMORY_S` or on `KNOWN_MEMORY_SWEEPS` sweeps, or
-//! walked past, is forgotten. Each sweep's level reference also measures the pitch's drift (a
+//! walked past, is forgotten; a step walked onto is climbed (`Climb`): for a few seconds the
+//! ground ahead seen to fall (rise) by about its height is the body's climb, not a new step.
+//! Each sweep's level reference also measures the pitch's drift (a
 //! floor seen with the pitch too high rises by it), and the sweeps after it are levelled by part
 //! of it (`TILT_GAIN`). Without pitch, nothing is announced: the points cannot be placed (see
 //! the README for what range-only can do).
