@@ -81,8 +81,11 @@ fn a_simulated_walker_runs_the_tracker_that_follows_a_walking_hand() {
     // The features file has them too, beside the features.
     let f = std::fs::read_to_string(&feats).unwrap();
     assert!(f.contains("\"kind\"") && f.contains("\"hazard\":\"step_up\""), "{f}");
-    let o = vcane(&["replay", p(&rec)]);
+    // Replayed, the same lines come out.
+    let again = dir.path().join("g.jsonl");
+    let o = vcane(&["replay", p(&rec), "--features", p(&again)]);
     assert!(o.status.success() && out(&o).contains("reproduced exactly"), "{}{}", out(&o), err(&o));
+    assert_eq!(std::fs::read_to_string(&again).unwrap(), f);
     // An unknown scene is named.
     let o = vcane(&["run", "--source", "sim-walk:nope", "--cue", "none"]);
     assert!(!o.status.success() && err(&o).contains("no built-in scene"), "{}", err(&o));

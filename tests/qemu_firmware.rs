@@ -506,7 +506,7 @@ fn pipeline_config() -> vcane_pipeline::Config {
 fn host_features_with_imu(joined: &[SessionRecord]) -> Vec<(u64, String)> {
     // The firmware runs the known-angle tracker (the pitch-and-acceleration bank costs about
     // nine times as much), so the host is asked for it, not for `auto`'s choice with an IMU.
-    let (features, _) = vcane_pipeline::process_offline(&pipeline_config(), true, false, joined).unwrap();
+    let (features, _, _) = vcane_pipeline::process_offline(&pipeline_config(), true, false, joined).unwrap();
     let times: Vec<f64> = joined
         .iter()
         .filter_map(|r| match r {

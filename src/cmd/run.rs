@@ -251,7 +251,7 @@ pub struct ReplayArgs {
     /// A cue sink (repeat for several), e.g. `wav:replay.wav`.
     #[arg(long = "cue", value_name = "SINK")]
     cues: Vec<String>,
-    /// Write the replayed features here (JSON Lines).
+    /// Write the replayed features and hazards here (JSON Lines, as `vcane detect` writes them).
     #[arg(long, value_name = "FILE.jsonl")]
     features: Option<PathBuf>,
 }
@@ -274,7 +274,7 @@ pub fn replay(a: ReplayArgs) -> Result<()> {
             matches!(r, Record::Sample { accel_m_s2: Some(_), .. })
                 || matches!(r, Record::Fault { sensor: Some(s), .. } if Part::of(Some(s)) == Part::Imu)
         });
-    let (feats, cues) = vcane_pipeline::process_offline(&config, has_pitch, has_accel, &s.records)
+    let (feats, cues, hazards) = vcane_pipeline::process_offline(&config, has_pitch, has_accel, &s.records)
         .map_err(anyhow::Error::msg)?;
     let rec_feats: Vec<_> = s
         .records
@@ -325,7 +325,7 @@ pub fn replay(a: ReplayArgs) -> Result<()> {
         }
     }
     if let Some(p) = &a.features {
-        vcane_io::atomic::write_atomic_with(p, |w| vcane_io::features::write_features(w, &feats))?;
+        vcane_io::atomic::write_atomic_with(p, |w| vcane_io::features::write_events(w, &feats, &hazards))?;
     }
     let same_features = feats.len() == rec_feats.len() && feats.iter().zip(&rec_feats).all(|(a, b)| a == b);
     let same_cues = got_cues.len() == rec_cues.len()

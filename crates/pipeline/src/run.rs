@@ -430,12 +430,12 @@ fn write_hazard(
     }
 }
 
-/// Features and cue triggers `(time, event)` of an offline run.
-pub type Outputs = (Vec<Feature>, Vec<(f64, Event)>);
+/// Features, cue triggers `(time, event)` and hazards told of an offline run.
+pub type Outputs = (Vec<Feature>, Vec<(f64, Event)>, Vec<vcane_core::discover::Hazard>);
 
 /// The processing stage alone, offline: what `vcane replay` and the tests run. Feeds samples
-/// (and faults, with their sample-clock times) through the tracker and returns the features and
-/// the cue triggers in order.
+/// (and faults, with their sample-clock times) through the tracker and the hazard finder and
+/// returns the features, the cue triggers and the hazards told, in order.
 pub fn process_offline(
     config: &Config,
     has_pitch: bool,
@@ -444,7 +444,7 @@ pub fn process_offline(
 ) -> Result<Outputs, crate::config::ConfigError> {
     let mut tracker = config.tracker(has_pitch, has_accel)?;
     let mut finder = config.hazard_finder()?;
-    let (mut feats, mut cues) = (Vec::new(), Vec::new());
+    let (mut feats, mut cues, mut hazards) = (Vec::new(), Vec::new(), Vec::new());
     let mut last_t: Option<f64> = None;
     for r in inputs {
         match r {
@@ -478,6 +478,7 @@ pub fn process_offline(
                 }
                 for h in finder.push(&s).iter() {
                     cues.push((s.t_s, Event::Hazard(h.class)));
+                    hazards.push(*h);
                 }
             }
             Record::Fault { t_s, .. } => cues.push((*t_s, Event::Fault)),
@@ -487,9 +488,10 @@ pub fn process_offline(
     if let Some(t_s) = last_t {
         for h in finder.finish().iter() {
             cues.push((t_s, Event::Hazard(h.class)));
+            hazards.push(*h);
         }
     }
-    Ok((feats, cues))
+    Ok((feats, cues, hazards))
 }
 
 /// Run `source` through the processing into `sinks`.
