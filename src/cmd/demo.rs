@@ -125,7 +125,7 @@ fn ms(v: &mut [f64], q: f64) -> f64 {
 pub fn run(a: DemoArgs) -> Result<()> {
     let t_start = std::time::Instant::now();
     std::fs::create_dir_all(&a.out).with_context(|| format!("cannot create {}", a.out.display()))?;
-    let scene = vcane_sim::library::builtin("walk-curb-stairs")?;
+    let mut scene = vcane_sim::library::builtin("walk-curb-stairs")?;
     println!("vcane demo: {}", scene.description);
     // The device and its self-calibration.
     let (cfg, fitted) = vcane_pipeline::calibration::simulated_device(a.seed)?;
@@ -146,7 +146,6 @@ pub fn run(a: DemoArgs) -> Result<()> {
     );
     // The walk: a person at a cautious walking pace, the hand bobbing and wobbling with each
     // step, the body stepping up onto the curb, to DEMO_STOP_M before the stairs.
-    let mut scene = scene;
     let motion = presets::cane_walk(&mut scene, DEMO_STAIRS_X_M - DEMO_STOP_M, DEMO_SWEEPS, a.seed)
         .map_err(anyhow::Error::msg)?;
     let sampling = SamplingConfig { rate_hz: 15.0, ..SamplingConfig::default() };

@@ -51,7 +51,8 @@ pub struct EvalArgs {
     /// discovery: generated scenes of every hazard class and bare floors, scored on the class
     /// of the first hazard told, height, distance and latency), `approach` (the same scenes
     /// swept up and down six times on the way to them: one id per hazard, told again on each
-    /// sweep, distances as it nears, ghosts), or `all`.
+    /// sweep, distances as it nears, ghosts), `crossing` (walking on over a curb: told before
+    /// the feet reach it, phantoms of the body's climb after), or `all`.
     #[arg(long, default_value = "all", value_name = "SUITE")]
     suite: String,
     /// Also the robustness curves: recall and false features per sweep of the walking gait

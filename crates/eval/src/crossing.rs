@@ -51,14 +51,13 @@ pub struct CrossingScore {
 impl CrossingScore {
     /// Hazards first told after the crossing began (ids).
     pub fn phantoms_after(&self) -> usize {
+        // (The announcements are in time order: an id not told before is first told after.)
         let start = self.cross_t_s - LEAD_S;
-        let mut ids: Vec<u32> = Vec::new();
-        for t in &self.told {
-            let first = self.told.iter().find(|u| u.id == t.id).map_or(t.decided_t_s, |u| u.decided_t_s);
-            if first >= start && !ids.contains(&t.id) {
-                ids.push(t.id);
-            }
-        }
+        let (before, after): (Vec<&Told>, Vec<&Told>) = self.told.iter().partition(|t| t.decided_t_s < start);
+        let mut ids: Vec<u32> =
+            after.iter().map(|t| t.id).filter(|id| !before.iter().any(|b| b.id == *id)).collect();
+        ids.sort_unstable();
+        ids.dedup();
         ids.len()
     }
 }

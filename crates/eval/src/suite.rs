@@ -381,7 +381,6 @@ impl RunSpec {
             seed: self.seed,
         };
         let mut cross_t_s = None;
-        let mut ground = None;
         if self.hand.walks() {
             // The walker arrives at the scene's standing spot as the sweep ends, so every hazard
             // stays ahead of the walk; or, crossing, walks on over the first hazard. The scene's
@@ -394,7 +393,6 @@ impl RunSpec {
                         .map(|h| h.edge_x_m)
                         .ok_or(EvalError::NothingToCross(self.scene))?;
                     cross_t_s = Some(duration - after_s);
-                    ground = Some(vcane_sim::WalkedGround::of_scene(&scene));
                     edge_x_m + vcane_sim::ground::FEET_BEHIND_WRIST_M + walk_m_s * after_s
                 }
                 None => d.wrist_x_m,
@@ -403,8 +401,8 @@ impl RunSpec {
             scene.extend_start_m(d.wrist_x_m - cfg.hand.wrist_x_m + 1.0);
         }
         let mut motion = Motion::new(cfg)?;
-        if let Some(g) = ground {
-            motion = motion.on_ground(g)?;
+        if self.cross_for_s.is_some() {
+            motion = motion.on_ground(vcane_sim::WalkedGround::of_scene(&scene))?;
         }
         let sampling = SamplingConfig { rate_hz: self.sensor.rate_hz(), ..Default::default() };
         let noise = NoiseConfig {

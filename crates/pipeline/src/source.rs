@@ -606,9 +606,7 @@ pub fn simulated_profile(
     seed: u64,
     range_noise: bool,
 ) -> Result<vcane_sim::Profile, SourceError> {
-    use vcane_sim::{
-        Hand, Motion, MotionConfig, NoiseConfig, PitchNoise, RangeNoise, SamplingConfig, Trajectory,
-    };
+    use vcane_sim::{Hand, Motion, MotionConfig, NoiseConfig, PitchNoise, SamplingConfig, Trajectory};
     let d = scene.device;
     let motion = Motion::new(MotionConfig {
         hand: Hand {
@@ -632,18 +630,7 @@ pub fn simulated_profile(
     let pitch =
         PitchNoise { bias_rad_s: 0.1f64.to_radians(), sigma_rad: 0.02f64.to_radians(), ..Default::default() };
     let noise = if range_noise {
-        NoiseConfig {
-            range: RangeNoise::Camera {
-                sensor: vcane_core::Sensor::PROTOTYPE,
-                sigma_px: 0.25,
-                quantise: false,
-            },
-            outlier_rate: 0.004,
-            dropout_rate: 0.01,
-            pitch,
-            accel: None,
-            seed,
-        }
+        camera_noise(pitch, None, seed)
     } else {
         NoiseConfig { pitch, seed, ..NoiseConfig::EXACT }
     };
@@ -651,23 +638,38 @@ pub fn simulated_profile(
 }
 
 #[cfg(feature = "sim")]
+/// The simulated sources' measurement noise: the prototype camera's (0.25 px), 0.4 % spurious
+/// returns, 1 % dropouts, and the IMU's.
+fn camera_noise(
+    pitch: vcane_sim::PitchNoise,
+    accel: Option<vcane_sim::AccelNoise>,
+    seed: u64,
+) -> vcane_sim::NoiseConfig {
+    vcane_sim::NoiseConfig {
+        range: vcane_sim::RangeNoise::Camera {
+            sensor: vcane_core::Sensor::PROTOTYPE,
+            sigma_px: 0.25,
+            quantise: false,
+        },
+        outlier_rate: 0.004,
+        dropout_rate: 0.01,
+        pitch,
+        accel,
+        seed,
+    }
+}
+
+#[cfg(feature = "sim")]
 /// A simulated cane user walking up to `scene`'s standing spot, six sweeps
 /// ([`vcane_sim::presets`]: bob, wobble, the body going up and down with the ground, a MEMS
 /// IMU's pitch and acceleration); camera noise, 0.4 % spurious returns and 1 % dropouts.
 pub fn simulated_walk(scene: &vcane_sim::Scene, seed: u64) -> Result<vcane_sim::Profile, SourceError> {
-    use vcane_sim::{NoiseConfig, RangeNoise, SamplingConfig, presets};
+    use vcane_sim::{SamplingConfig, presets};
     let mut scene = scene.clone();
     let end_m = scene.device.wrist_x_m;
     let motion = presets::cane_walk(&mut scene, end_m, 3, seed)?;
     let (pitch, accel) = presets::mems_imu();
-    let noise = NoiseConfig {
-        range: RangeNoise::Camera { sensor: vcane_core::Sensor::PROTOTYPE, sigma_px: 0.25, quantise: false },
-        outlier_rate: 0.004,
-        dropout_rate: 0.01,
-        pitch,
-        accel: Some(accel),
-        seed,
-    };
+    let noise = camera_noise(pitch, Some(accel), seed);
     Ok(vcane_sim::simulate(&scene, &motion, &SamplingConfig::default(), &noise)?)
 }
 
