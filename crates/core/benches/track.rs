@@ -121,6 +121,24 @@ fn bench(c: &mut Criterion) {
             })
         });
     }
+    // Where the known-angle tracker's time goes: the same filter and gate without the learned
+    // lag, the kept old surface and the drift test.
+    let bare = TrackerConfig {
+        learn_lag: false,
+        return_window_s: 0.0,
+        cusum: Cusum::OFF,
+        ..cfg(DecisionRule::Confirm)
+    };
+    g.bench_function("known-angle, filter and gate only", |b| {
+        b.iter(|| {
+            let mut t = Tracker::new(KnownAngle::new(0.0, 0.0, 0.002, 0.0), bare);
+            let mut n = 0u32;
+            for s in &samples {
+                n += t.push(black_box(s)).feature.is_some() as u32;
+            }
+            n
+        })
+    });
     g.finish();
 }
 

@@ -79,11 +79,12 @@ impl KnownAngle {
         let w = be * c - al * s;
         let (a, b) = (self.offset_forward_m, self.offset_up_m);
         let num = 1.0 - b * w;
-        let h = num / m - a;
+        // One division: the state's chain from sample to sample runs through it.
+        let inv = 1.0 / m;
+        let h = num * inv - a;
         if !(h > 0.0) {
             return None;
         }
-        let inv = 1.0 / m;
         let inv2 = inv * inv;
         let grad = Vector2::new(b * s * inv - num * c * inv2, -b * c * inv - num * s * inv2);
         let dtheta = (-w + b * (m * m + w * w)) * inv2;
@@ -146,7 +147,7 @@ impl PlaneModel for KnownAngle {
         let Some(Pending { theta, sin_cos, grad, h, p }) = self.pending.take() else { return z_m };
         let ph = p * grad;
         let s = grad.dot(&ph) + r_m2;
-        let k = ph / s;
+        let k = ph * (1.0 / s);
         self.x += k * (z_m - h);
         let p = p - k * ph.transpose();
         self.p = 0.5 * (p + p.transpose());

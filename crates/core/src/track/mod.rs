@@ -123,33 +123,43 @@ macro_rules! dispatch {
 }
 
 impl PlaneModel for AnyModel {
+    #[inline]
     fn reset(&mut self) {
         dispatch!(self, m => m.reset())
     }
+    #[inline]
     fn ready(&self) -> bool {
         dispatch!(self, m => m.ready())
     }
+    #[inline]
     fn init(&mut self, pitch_rad: Option<f64>, z_m: f64, r_m2: f64) {
         dispatch!(self, m => m.init(pitch_rad, z_m, r_m2))
     }
+    #[inline]
     fn predict(&mut self, pitch_rad: Option<f64>) -> Option<Prediction> {
         dispatch!(self, m => m.predict(pitch_rad))
     }
+    #[inline]
     fn correct(&mut self, z_m: f64, r_m2: f64) -> f64 {
         dispatch!(self, m => m.correct(z_m, r_m2))
     }
+    #[inline]
     fn coast(&mut self) {
         dispatch!(self, m => m.coast())
     }
+    #[inline]
     fn pass(&mut self, pitch_rad: Option<f64>) {
         dispatch!(self, m => m.pass(pitch_rad))
     }
+    #[inline]
     fn at_sample(&mut self, index: u64, t_s: f64, accel_m_s2: Option<[f64; 2]>) {
         dispatch!(self, m => m.at_sample(index, t_s, accel_m_s2))
     }
+    #[inline]
     fn idle(&mut self, t_s: f64, accel_m_s2: Option<[f64; 2]>) {
         dispatch!(self, m => m.idle(t_s, accel_m_s2))
     }
+    #[inline]
     fn teaches_lag(&self) -> bool {
         dispatch!(self, m => m.teaches_lag())
     }
@@ -714,7 +724,9 @@ impl<M: PlaneModel + Clone> Tracker<M> {
         self.previous_coasts();
         this.predicted_m = pred.range_m;
         this.innovation_m = nu;
-        let pass = nis <= if self.pending.is_some() { self.confirm_gate } else { self.gate };
+        // Against the gate without the division (`nis` is only reported): the next sample's
+        // state waits on this decision.
+        let pass = nu * nu <= s2 * if self.pending.is_some() { self.confirm_gate } else { self.gate };
         match (self.cfg.rule, self.pending.take()) {
             (_, None) if pass => {
                 if let Some(rate) = rate {
