@@ -6,7 +6,8 @@
 //!   and the 100 Hz rate) and turned into the device's pose through the mount
 //!   ([`vcane_core::pose::device_pose`]).
 //! - A lidar sample waits (at most [`WAIT_S`]) for the IMU frame after it, then takes the pose
-//!   interpolated at its own time, or the nearest frame within [`HOLD_S`], or none.
+//!   interpolated at its own time, or the nearest frame within [`HOLD_S`], or none, and the
+//!   frames' mean acceleration since the last sample ([`mean_accel_m_s2`]).
 //! - The IMU is judged at every sample, as the pipeline judges it: **stalled** when no good frame
 //!   came for more than [`STALL_S`] (or none within [`FIRST_FRAME_S`] of boot), **garbled** when
 //!   [`GARBLED_FRAMES`] frames were rejected within [`GARBLED_WINDOW_S`]. Either one is an
@@ -23,7 +24,8 @@ use vcane_core::pose::{DevicePose, ImuMount, device_pose};
 use vcane_core::wire::bno08x::{RvcParser, RvcStats};
 
 pub use vcane_core::imu_join::{
-    FIRST_FRAME_S, GARBLED_FRAMES, GARBLED_WINDOW_S, HOLD_S, RECOVER_FRAMES, RvcClock, STALL_S, WAIT_S,
+    FIRST_FRAME_S, GARBLED_FRAMES, GARBLED_WINDOW_S, HOLD_S, MEAN_SPAN_MAX_S, RECOVER_FRAMES, RvcClock,
+    STALL_S, WAIT_S, mean_accel_m_s2,
 };
 
 /// Good frames kept (the newest): 320 ms at 100 Hz, more than any rule here looks back.
@@ -115,6 +117,8 @@ pub struct ImuJoin {
     ok: bool,
     waiting: [Waiting; PENDING_MAX],
     n_waiting: usize,
+    /// The last sample's time (its acceleration is averaged from there).
+    last_sample_t_s: Option<f64>,
 }
 
 const NO_POSE: DevicePose = DevicePose { pitch_rad: 0.0, accel_m_s2: None };
@@ -146,6 +150,7 @@ impl ImuJoin {
             ok: fitted,
             waiting: [Waiting { t_s: 0.0, range_m: None }; PENDING_MAX],
             n_waiting: 0,
+            last_sample_t_s: None,
         }
     }
 
@@ -284,6 +289,16 @@ impl ImuJoin {
         }
     }
 
+    /// A sample's acceleration, given its pose: the frames' mean since the last sample (at most
+    /// [`MEAN_SPAN_MAX_S`]), as the pipeline's join gives it; the first sample's, at its time.
+    fn accel_for(&self, t_s: f64, pose: &DevicePose) -> Option<[f64; 2]> {
+        let Some(t0) = self.last_sample_t_s.filter(|&t0| t0 < t_s) else { return pose.accel_m_s2 };
+        let from = t0.max(t_s - MEAN_SPAN_MAX_S);
+        let frames = self.frames();
+        let k = frames.partition_point(|f| f.0 < from).saturating_sub(1);
+        mean_accel_m_s2(frames[k..].iter().map(|f| (f.0, f.1.accel_m_s2)), from, t_s)
+    }
+
     fn judge(&mut self, w: Waiting) -> Joined {
         let mut sample = RangeSample { t_s: w.t_s, range_m: w.range_m, pitch_rad: None, accel_m_s2: None };
         if !self.fitted {
@@ -309,8 +324,9 @@ impl ImuJoin {
             && let Some(p) = self.pose_at(w.t_s)
         {
             sample.pitch_rad = Some(p.pitch_rad);
-            sample.accel_m_s2 = p.accel_m_s2;
+            sample.accel_m_s2 = self.accel_for(w.t_s, &p);
         }
+        self.last_sample_t_s = Some(w.t_s);
         Joined { event, sample }
     }
 }

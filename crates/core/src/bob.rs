@@ -8,11 +8,12 @@
 /// gives only a constant offset, which cancels in every height difference.
 ///
 /// Two things matter at a camera's 15 Hz (`cargo run --release -p vcane-eval --example
-/// posediag`, the tuning split's walking traces: a height difference over 0.3 s is 1.5 cm rms
-/// off, 3.8 cm without the accelerometer, 4.7 cm with the rectangle rule and the lever counted
-/// twice, from a diagnostic whose old integrator is not kept):
-/// - the acceleration is taken as linear between readings and integrated exactly (the
-///   rectangle rule lags the bob by about a fifth of a cycle at 15 Hz);
+/// posediag`, the tuning split's walking traces: a height difference over 0.3 s is 1.2 cm rms
+/// off, 3.8 cm without the accelerometer; 1.5 cm with point readings taken as linear between
+/// samples, 4.7 cm with the rectangle rule on them and the lever counted twice):
+/// - each reading is the acceleration's mean since the last one
+///   ([`crate::RangeSample::accel_m_s2`]), so the speed's change is exact (a point reading at
+///   15 Hz aliases the hand's jolts: on the real traces it is 0.8-4 m/s^2 RMS off the mean);
 /// - the optical centre also rises and falls as the device pitches about the wrist
 ///   (`a sin(theta)`, about 8 cm over a sweep), which the point's `(r + a) sin(theta)` already
 ///   counts: the same high-pass of that lever's height is taken off.
@@ -22,27 +23,28 @@ pub struct Bob {
     z_m: f64,
     /// The lever's height, high-passed once and twice.
     lever_hp_m: [f64; 2],
-    /// The last reading: time, acceleration, lever height.
-    last: Option<(f64, f64, f64)>,
+    /// The last reading: time and lever height.
+    last: Option<(f64, f64)>,
 }
 
 impl Bob {
-    /// Integrate one reading: the optical centre's vertical acceleration and its height above
-    /// the wrist from the pitch (`a sin(theta)`). Returns the wrist's displacement, metres (up
-    /// positive).
+    /// Integrate one reading: the optical centre's vertical acceleration, its mean since the
+    /// last reading ([`crate::RangeSample::accel_m_s2`]: the velocity's change is exact), and
+    /// its height above the wrist from the pitch (`a sin(theta)`). Returns the wrist's
+    /// displacement, metres (up positive).
     pub fn update(&mut self, t_s: f64, accel_up_m_s2: f64, lever_up_m: f64, tau_s: f64) -> f64 {
-        if let Some((t0, a0, l0)) = self.last {
+        if let Some((t0, l0)) = self.last {
             let dt = (t_s - t0).clamp(0.0, 0.2);
             let k = libm::exp(-dt / tau_s);
-            let z = self.z_m + self.v_m_s * dt + (2.0 * a0 + accel_up_m_s2) * dt * dt / 6.0;
-            self.v_m_s = (self.v_m_s + 0.5 * (a0 + accel_up_m_s2) * dt) * k;
+            let z = self.z_m + self.v_m_s * dt + accel_up_m_s2 * dt * dt / 2.0;
+            self.v_m_s = (self.v_m_s + accel_up_m_s2 * dt) * k;
             self.z_m = z * k;
             // The same high-pass, as two first-order ones: s^2 / (s + 1/tau)^2.
             let [h1, h2] = self.lever_hp_m;
             let h1_new = k * (h1 + lever_up_m - l0);
             self.lever_hp_m = [h1_new, k * (h2 + h1_new - h1)];
         }
-        self.last = Some((t_s, accel_up_m_s2, lever_up_m));
+        self.last = Some((t_s, lever_up_m));
         self.z_m - self.lever_hp_m[1]
     }
 }
@@ -229,10 +231,12 @@ mod tests {
         let pitch = |t: f64| -0.5 + 0.35 * libm::sin(w_sweep * t);
         let wrist = |t: f64| 0.03 * libm::sin(w_bob * t);
         let accel = |t: f64| {
-            // d2/dt2 of wrist + a sin(theta(t)), by central differences of the exact motion.
-            let h = 1e-4;
+            // The mean over the frame before `t` of d2/dt2 of wrist + a sin(theta(t)): the
+            // speed's change over it, by central differences of the exact motion.
+            let (h, frame) = (1e-4, 1.0 / 15.0);
             let y = |t: f64| wrist(t) + OFFSET_M * libm::sin(pitch(t));
-            (y(t + h) - 2.0 * y(t) + y(t - h)) / (h * h)
+            let v = |t: f64| (y(t + h) - y(t - h)) / (2.0 * h);
+            (v(t) - v(t - frame)) / frame
         };
         let mut bob = Bob::default();
         let (mut err, mut n) = (std::vec::Vec::new(), 0);

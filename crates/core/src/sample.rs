@@ -16,7 +16,11 @@ pub struct RangeSample {
     pub pitch_rad: Option<f64>,
     /// Linear acceleration of the sensor's optical centre, gravity removed, in the world frame:
     /// `[forward, up]` in m/s^2, forward being the horizontal direction the device points in
-    /// (what a fusion IMU reports), when an IMU gives it.
+    /// (what a fusion IMU reports), when an IMU gives it: its mean over the time since the
+    /// previous sample (the IMU's readings in between averaged, [`crate::imu_join`]), so that
+    /// the velocity's change between two samples is exact. A single reading at a camera's
+    /// 15-30 Hz would alias the hand's jolts (on the real hand traces a point reading is
+    /// 0.8-4 m/s^2 RMS off the mean over the frame).
     pub accel_m_s2: Option<[f64; 2]>,
 }
 

@@ -10,7 +10,8 @@
 //! - `pitch_rad` (optional): pointing angle in radians, positive up; empty when unknown.
 //! - `acc_fwd_m_s2`, `acc_up_m_s2` (optional, both or neither): the linear acceleration
 //!   (gravity removed) of the sensor's optical centre in the world frame, along the horizontal
-//!   direction the device points in and straight up, as a fusion IMU reports it; at most 16 g;
+//!   direction the device points in and straight up, as a fusion IMU reports it, averaged over
+//!   the time since the previous row (`vcane_core::RangeSample::accel_m_s2`); at most 16 g;
 //!   both empty when unknown.
 //!
 //! Other columns (`spot_px`, `score`, ...) may follow and are ignored by readers that do not need

@@ -7,7 +7,9 @@
 //! smoothed with the frame index and the known 100 Hz rate, so that several frames read at once
 //! get their own times), and turns it into the device's pose through the mount
 //! ([`vcane_core::pose::device_pose`]). [`WithImu`] interpolates the pose at each range sample's
-//! time (never further than [`HOLD_S`] from a frame).
+//! time (never further than [`HOLD_S`] from a frame), and gives it the frames' mean acceleration
+//! since the last sample ([`mean_accel_m_s2`]: a single frame's at a camera's 15-30 Hz would
+//! alias the hand's jolts).
 //!
 //! The IMU is judged at every sample: **stalled** when no valid frame came for more than
 //! [`STALL_S`] (or none at all within [`FIRST_FRAME_S`] of opening), **garbled** when at least
@@ -29,7 +31,8 @@ use vcane_core::wire::bno08x::{self, RvcParser, RvcStats};
 use crate::source::{Source, Step, open_port};
 
 pub use vcane_core::imu_join::{
-    FIRST_FRAME_S, GARBLED_FRAMES, GARBLED_WINDOW_S, HOLD_S, RECOVER_FRAMES, RvcClock, STALL_S, WAIT_S,
+    FIRST_FRAME_S, GARBLED_FRAMES, GARBLED_WINDOW_S, HOLD_S, MEAN_SPAN_MAX_S, RECOVER_FRAMES, RvcClock,
+    STALL_S, WAIT_S, mean_accel_m_s2,
 };
 
 /// What the reader thread shares with [`WithImu`].
@@ -115,6 +118,22 @@ pub struct WithImu {
     faults: u64,
     pending: VecDeque<Step>,
     thread: Option<std::thread::JoinHandle<()>>,
+    /// The last range sample's time (its acceleration is averaged from there).
+    last_sample_t_s: Option<f64>,
+}
+
+/// A sample's acceleration at `t_s`, given its pose there: the frames' mean since the last
+/// sample, at `last_t_s` (at most [`MEAN_SPAN_MAX_S`]); the first sample's, the pose's own.
+fn sample_accel(
+    frames: &VecDeque<(f64, DevicePose)>,
+    last_t_s: Option<f64>,
+    t_s: f64,
+    pose: &DevicePose,
+) -> Option<[f64; 2]> {
+    let Some(t0) = last_t_s.filter(|&t0| t0 < t_s) else { return pose.accel_m_s2 };
+    let from = t0.max(t_s - MEAN_SPAN_MAX_S);
+    let k = frames.partition_point(|f| f.0 < from).saturating_sub(1);
+    mean_accel_m_s2(frames.range(k..).map(|f| (f.0, f.1.accel_m_s2)), from, t_s)
 }
 
 fn lerp_angle(a: f64, b: f64, u: f64) -> f64 {
@@ -148,6 +167,7 @@ impl WithImu {
             open_t_s: epoch.elapsed().as_secs_f64(),
             ok: true,
             faults: 0,
+            last_sample_t_s: None,
             pending: VecDeque::new(),
             thread: Some(thread),
         })
@@ -319,9 +339,11 @@ impl Source for WithImu {
                     None => self.ok,
                 };
                 let pose = if ok { Self::pose_at(&g, s.t_s) } else { None };
+                let accel = pose.and_then(|p| sample_accel(&g.frames, self.last_sample_t_s, s.t_s, &p));
                 drop(g);
                 s.pitch_rad = pose.map(|p| p.pitch_rad);
-                s.accel_m_s2 = pose.and_then(|p| p.accel_m_s2);
+                s.accel_m_s2 = accel;
+                self.last_sample_t_s = Some(s.t_s);
                 self.ok = ok;
                 match event {
                     Some(e) => {
@@ -400,6 +422,30 @@ mod tests {
         assert!((b - a - 0.02).abs() < 0.002, "{a} {b}");
         // A long gap restarts from the arrival.
         assert_eq!(c.stamp(2, 5.0), 5.0);
+    }
+
+    #[test]
+    fn a_sample_carries_the_mean_acceleration_since_the_last_one() {
+        // 100 Hz frames whose vertical acceleration is 10 m/s^2 at one frame (a jolt, at
+        // 0.07 s) and 0 otherwise; camera samples at 15 Hz.
+        let frames: VecDeque<(f64, DevicePose)> = (0..40)
+            .map(|k| {
+                let a = if k == 7 { 10.0 } else { 0.0 };
+                (k as f64 * 0.01, DevicePose { pitch_rad: -0.5, accel_m_s2: Some([0.0, a]) })
+            })
+            .collect();
+        let pose = |t: f64| DevicePose {
+            pitch_rad: -0.5,
+            accel_m_s2: Some([0.0, if t == 0.1 { 10.0 } else { 0.0 }]),
+        };
+        // The first sample has nothing before it: its own reading.
+        assert_eq!(sample_accel(&frames, None, 0.1, &pose(0.1)), Some([0.0, 10.0]));
+        // A frame later: the jolt is a tenth of a 1/15 s frame's share, not the whole.
+        let (t0, t1) = (0.1 - 1.0 / 15.0, 0.1);
+        let m = sample_accel(&frames, Some(t0), t1, &pose(t1)).unwrap();
+        assert!((m[1] - 10.0 * 0.01 * 15.0).abs() < 1e-9, "{m:?}");
+        // Past the frames' end (a stall) there is none.
+        assert_eq!(sample_accel(&frames, Some(0.40), 0.45, &pose(0.45)), None);
     }
 
     #[test]

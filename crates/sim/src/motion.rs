@@ -372,6 +372,25 @@ impl Motion {
         let (a, b, c) = (self.pose(t_s - H).origin, self.pose(t_s).origin, self.pose(t_s + H).origin);
         [(a[0] - 2.0 * b[0] + c[0]) / (H * H), (a[1] - 2.0 * b[1] + c[1]) / (H * H)]
     }
+
+    /// Mean linear acceleration of the optical centre over the `span_s` before `t_s`, world
+    /// frame `[forward, up]`, m/s^2: the velocity's change over it divided by it, what a range
+    /// sample carries (`vcane_core::RangeSample::accel_m_s2`: the IMU's readings since the last
+    /// sample averaged). Within the motion, as [`Motion::accel_m_s2`].
+    pub fn mean_accel_m_s2(&self, t_s: f64, span_s: f64) -> [f64; 2] {
+        const H: f64 = 2e-3;
+        let t_s = t_s.clamp(H, (self.duration_s - H).max(H));
+        let from = (t_s - span_s).max(H);
+        if t_s - from < H {
+            return self.accel_m_s2(t_s);
+        }
+        let v = |t: f64| {
+            let (a, b) = (self.pose(t - H).origin, self.pose(t + H).origin);
+            [(b[0] - a[0]) / (2.0 * H), (b[1] - a[1]) / (2.0 * H)]
+        };
+        let (v0, v1) = (v(from), v(t_s));
+        [(v1[0] - v0[0]) / (t_s - from), (v1[1] - v0[1]) / (t_s - from)]
+    }
 }
 
 #[cfg(test)]
@@ -509,6 +528,34 @@ mod tests {
             let norm = (a[0] * a[0] + a[1] * a[1]).sqrt();
             assert!((norm - 0.024).abs() < 1e-3, "{t}: {a:?}");
         }
+    }
+
+    #[test]
+    fn the_mean_acceleration_over_a_frame_is_the_speed_change_over_it() {
+        // A 2 Hz bob of 3 cm: over a 1/15 s frame the mean of -A w^2 cos(w t) is exact, and
+        // where the bob's acceleration crosses zero it differs from the reading at the frame's
+        // end by nearly 2 m/s^2.
+        let mut cfg = MotionConfig::ideal(1.0, -1.0, -0.2, 0.2);
+        cfg.gait = crate::Gait::Parametric(crate::GaitParams {
+            step_hz: 2.0,
+            vertical_peak_m: 0.03,
+            harmonic: 0.0,
+            surge_peak_m: 0.0,
+            pitch_rms_rad: 0.0,
+            phases: [0.0; 4],
+        });
+        let m = Motion::new(cfg.clone()).unwrap();
+        let flat = Motion::new(MotionConfig::ideal(1.0, -1.0, -0.2, 0.2)).unwrap();
+        let (w, t, span) = (TAU * 2.0, 0.25, 1.0 / 15.0);
+        let bob = |m: &Motion| m.mean_accel_m_s2(t, span)[1];
+        let up = bob(&m) - bob(&flat);
+        // The gait model's bob is `A cos(w t + phase)` about the wrist: its phase from its peak.
+        let peak_t = 0.125;
+        let exact = -0.03 * w * ((w * (t - peak_t)).sin() - (w * (t - span - peak_t)).sin()) / span;
+        assert!((up - exact).abs() < 2e-3, "{up} against {exact}");
+        assert!((m.accel_m_s2(t)[1] - flat.accel_m_s2(t)[1] - up).abs() > 1.5);
+        // Too short a span is the reading itself.
+        assert_eq!(m.mean_accel_m_s2(t, 0.0), m.accel_m_s2(t));
     }
 
     #[test]

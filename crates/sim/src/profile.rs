@@ -300,10 +300,15 @@ pub fn simulate(
         }
         prev = Some((t_s, seg));
         let range_m = rng.range(ret);
-        // The IMU's reading paired with this sample was taken `lag_s` earlier.
+        // The IMU's readings paired with this sample were taken `lag_s` earlier; its
+        // acceleration is their mean since the last sample.
         let t_imu = t_s - noise.pitch.lag_s;
         let pitch = rng.pitch(t_s, motion.pose(t_imu).pitch_rad);
-        let accel_m_s2 = if noise.accel.is_some() { rng.accel(motion.accel_m_s2(t_imu)) } else { None };
+        let accel_m_s2 = if noise.accel.is_some() {
+            rng.accel(motion.mean_accel_m_s2(t_imu, 1.0 / cfg.rate_hz))
+        } else {
+            None
+        };
         samples.push(SimSample {
             index,
             t_s,

@@ -173,8 +173,6 @@ struct Velocity {
     /// A floor track's vertical speed carried on: speed (m/s), its variance at the hand-over
     /// (m^2/s^2) and the time since, seconds.
     anchored: Option<(f64, f64, f64)>,
-    /// The vertical acceleration at the last sample, m/s^2.
-    last_up_m_s2: f64,
 }
 
 /// Longest time between two samples over which the acceleration is integrated, seconds (the
@@ -201,7 +199,6 @@ impl Velocity {
             decay: (0.0, 1.0, 1.0),
             leaked_m_s: 0.0,
             anchored: None,
-            last_up_m_s2: 0.0,
         }
     }
 
@@ -215,7 +212,8 @@ impl Velocity {
         // Only the vertical part is integrated: the forward part of the accelerometer carries the
         // surge (a centimetre) and its bias, which would wander without bound; the walking speed
         // itself only a wall shows.
-        let up1 = match (cfg.motion, accel) {
+        // The sample's acceleration is the mean since the last one: the speed's change exactly.
+        let up = match (cfg.motion, accel) {
             (Motion::Accel, Some(a)) => a[1],
             _ => 0.0,
         };
@@ -231,9 +229,6 @@ impl Velocity {
             self.sigma[0] = sigma - (sigma - self.sigma[0]) * k;
         }
         let dt = if gap > MAX_INTEGRATION_GAP_S { 0.0 } else { gap };
-        // Trapezoidal: linear between two samples, as the tracks' own propagation takes it.
-        let up = 0.5 * (self.last_up_m_s2 + up1);
-        self.last_up_m_s2 = up1;
         if dt != self.decay.0 {
             self.decay = (dt, libm::exp(-dt / VERTICAL_LEAK_S), libm::exp(-dt / FORWARD_MEMORY_S));
         }
@@ -368,18 +363,19 @@ impl MovingPivot {
         let mut f = [0.0f64; 5];
         let density = match (self.cfg.motion, accel) {
             (Motion::Accel, Some(a1)) => {
-                // Input: minus the acceleration along the normal, plus the bias state, taken as
-                // linear between the two samples (exact for a linear change).
+                // Input: minus the acceleration along the normal, plus the bias state: the
+                // sample's mean since the last one (its speed change exact; its displacement as
+                // for a constant acceleration).
                 let a0 = self.last_accel.unwrap_or(a1);
                 let (s, c) = libm::sincos(x[0]);
                 let along = |a: [f64; 2]| (-(c * a[0] + s * a[1]), s * a[0] - c * a[1]);
-                let ((u0, d0), (u1, d1)) = (along(a0), along(a1));
+                let ((u0, _), (u1, d1)) = (along(a0), along(a1));
                 let (beta, dt2) = (x[3], dt * dt);
-                x[1] += x[2] * dt + dt2 * (u0 / 3.0 + u1 / 6.0) + 0.5 * dt2 * beta;
-                x[2] += dt * (0.5 * (u0 + u1) + beta);
-                f = [0.0, dt2 * (d0 / 3.0 + d1 / 6.0), 0.5 * dt2, dt * 0.5 * (d0 + d1), dt];
-                // Acceleration that changes much between two samples changes in ways the linear
-                // interpolation between them misses.
+                x[1] += x[2] * dt + 0.5 * dt2 * u1 + 0.5 * dt2 * beta;
+                x[2] += dt * (u1 + beta);
+                f = [0.0, 0.5 * dt2 * d1, 0.5 * dt2, dt * d1, dt];
+                // Acceleration that changes much between two samples changes within them in ways
+                // a constant one misses.
                 let du = u1 - u0;
                 self.cfg.accel_density_m2_s3 + self.cfg.accel_change_gain * du * du * dt
             }
@@ -997,7 +993,8 @@ mod tests {
             let theta = -1.2 + 0.6 * t;
             // Starting at the top of the bob: still, as the velocity observer assumes.
             let h = 1.0 + amp * (w * t).cos();
-            let acc = [0.0, -amp * w * w * (w * t).cos()];
+            // The mean acceleration over the frame before (the speed's change over it).
+            let acc = [0.0, -amp * w * ((w * t).sin() - (w * (t - 1.0 / rate)).sin()) * rate];
             let z = floor_range(h, 0.0, theta);
             m.at_sample(i, t, Some(acc));
             if !m.ready() {
@@ -1223,10 +1220,10 @@ mod tests {
         v.advance(0.0, Some([0.0, 0.0]), &c);
         v.learn((0.0, -1.0), 0.3, 0.01);
         assert!((v.v[1] - 0.3).abs() < 1e-12 && v.sigma[1] < 0.011);
-        // Carried on by the accelerometer (linear between the samples: 0 to 2 m/s^2 over
-        // 0.1 s), its uncertainty growing with the bias integrated.
+        // Carried on by the accelerometer (2 m/s^2 on average over 0.1 s), its uncertainty
+        // growing with the bias integrated.
         v.advance(0.1, Some([0.0, 2.0]), &c);
-        assert!((v.v[1] - 0.4).abs() < 1e-9, "{}", v.v[1]);
+        assert!((v.v[1] - 0.5).abs() < 1e-9, "{}", v.v[1]);
         assert!(v.sigma[1] > 0.01 && v.sigma[1] < c.vertical_speed_sigma_m_s);
     }
 
