@@ -49,9 +49,11 @@ pub fn mean_accel_m_s2(
                         return None;
                     }
                     let (a0, a1) = (a0?, a?);
+                    // Linear over the overlap: its mean is the value at the overlap's middle
+                    // (one division: the firmware's doubles are software).
+                    let u = (0.5 * (lo + hi) - t0) / (t - t0);
                     for i in 0..2 {
-                        let at = |x: f64| a0[i] + (a1[i] - a0[i]) * (x - t0) / (t - t0);
-                        sum[i] += 0.5 * (at(lo) + at(hi)) * (hi - lo);
+                        sum[i] += (hi - lo) * (a0[i] + (a1[i] - a0[i]) * u);
                     }
                     reached = hi;
                 }
