@@ -461,10 +461,10 @@ mod tests {
         assert!((p.origin[1] - (1.0 + 0.1 * (-1.0f64).sin())).abs() < 1e-12);
     }
 
-    #[test]
-    fn a_walking_wrist_bobs_and_its_acceleration_is_the_bob_s() {
+    /// A steady sweep with a 2 Hz bob of 3 cm peak (nothing else of a gait).
+    fn bobbing(walk_speed_m_s: f64) -> MotionConfig {
         let mut cfg = MotionConfig::ideal(1.0, -1.0, -0.2, 0.2);
-        cfg.hand.walk_speed_m_s = 1.0;
+        cfg.hand.walk_speed_m_s = walk_speed_m_s;
         cfg.gait = Gait::Parametric(crate::gait::GaitParams {
             step_hz: 2.0,
             vertical_peak_m: 0.03,
@@ -473,7 +473,12 @@ mod tests {
             pitch_rms_rad: 0.0,
             phases: [0.0; 4],
         });
-        let m = Motion::new(cfg).unwrap();
+        cfg
+    }
+
+    #[test]
+    fn a_walking_wrist_bobs_and_its_acceleration_is_the_bob_s() {
+        let m = Motion::new(bobbing(1.0)).unwrap();
         // At t = 1/8 s the bob is at its peak: 3 cm up, accelerating down at A w^2.
         let t = 0.125;
         let p = m.pose(t);
@@ -535,16 +540,7 @@ mod tests {
         // A 2 Hz bob of 3 cm: over a 1/15 s frame the mean of -A w^2 cos(w t) is exact, and
         // where the bob's acceleration crosses zero it differs from the reading at the frame's
         // end by nearly 2 m/s^2.
-        let mut cfg = MotionConfig::ideal(1.0, -1.0, -0.2, 0.2);
-        cfg.gait = crate::Gait::Parametric(crate::GaitParams {
-            step_hz: 2.0,
-            vertical_peak_m: 0.03,
-            harmonic: 0.0,
-            surge_peak_m: 0.0,
-            pitch_rms_rad: 0.0,
-            phases: [0.0; 4],
-        });
-        let m = Motion::new(cfg.clone()).unwrap();
+        let m = Motion::new(bobbing(0.0)).unwrap();
         let flat = Motion::new(MotionConfig::ideal(1.0, -1.0, -0.2, 0.2)).unwrap();
         let (w, t, span) = (TAU * 2.0, 0.25, 1.0 / 15.0);
         let bob = |m: &Motion| m.mean_accel_m_s2(t, span)[1];
