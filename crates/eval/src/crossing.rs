@@ -11,7 +11,7 @@ use vcane_sim::hazards::seen_hazards;
 
 use crate::error::EvalError;
 use crate::hazards::{
-    HazardRun, Input, SceneClass, Told, discover, generate_scene, match_told, pct, scene_runs, share,
+    HazardRun, Input, SceneClass, Told, discover, generate_scene, match_told, median, pct, scene_runs, share,
 };
 use crate::suite::{HandClass, SensorClass, Split, first_seed};
 
@@ -44,6 +44,9 @@ pub struct CrossingScore {
     pub cross_t_s: f64,
     /// Whether it was told (first or again) before then.
     pub told_before: bool,
+    /// How far ahead of the wrist its edge truly was when it was first told (before the
+    /// crossing), metres: the user's warning.
+    pub first_told_m: Option<f64>,
     /// Every announcement, matched against the run's hazards.
     pub told: Vec<Told>,
 }
@@ -103,8 +106,9 @@ pub fn score_crossing(hr: &HazardRun, inputs: &[Input]) -> Result<Option<Vec<Cro
                 &profile,
                 drawn.offset_forward_m,
             );
-            let told_before = told.iter().any(|t| t.matched == Some(0) && t.decided_t_s < cross_t_s);
-            CrossingScore { run: hr.clone(), input, height_m, cross_t_s, told_before, told }
+            let first = told.iter().find(|t| t.matched == Some(0) && t.decided_t_s < cross_t_s);
+            let (told_before, first_told_m) = (first.is_some(), first.and_then(|t| t.true_distance_m));
+            CrossingScore { run: hr.clone(), input, height_m, cross_t_s, told_before, first_told_m, told }
         })
         .collect();
     Ok(Some(out))
@@ -126,7 +130,15 @@ pub struct CrossingSummary {
     pub quiet_after_share: f64,
     /// Hazards first told after the crossing began, per crossing.
     pub phantoms_per_crossing: f64,
+    /// The median of [`CrossingScore::first_told_m`] over the crossings told before, metres.
+    pub median_first_told_m: Option<f64>,
+    /// Share of the crossings whose curb was first told at least [`WARNING_M`] ahead.
+    pub warned_share: f64,
 }
+
+/// A curb told this far ahead of the wrist or more gives a walker a second or so to act,
+/// metres.
+pub const WARNING_M: f64 = 1.0;
 
 /// Sum up crossings.
 pub fn summarise_crossings<'a>(scores: impl IntoIterator<Item = &'a CrossingScore>) -> CrossingSummary {
@@ -137,13 +149,18 @@ pub fn summarise_crossings<'a>(scores: impl IntoIterator<Item = &'a CrossingScor
         told_before_share: share(v.iter().filter(|s| s.told_before).count(), v.len()),
         quiet_after_share: share(phantoms.iter().filter(|&&n| n == 0).count(), v.len()),
         phantoms_per_crossing: phantoms.iter().sum::<usize>() as f64 / v.len().max(1) as f64,
+        median_first_told_m: median(v.iter().filter_map(|s| s.first_told_m).collect()),
+        warned_share: share(
+            v.iter().filter(|s| s.first_told_m.is_some_and(|d| d >= WARNING_M)).count(),
+            v.len(),
+        ),
     }
 }
 
 /// The crossing table: per hand, input and direction (up, down).
 pub fn report(scores: &[CrossingScore], hands: &[HandClass], inputs: &[Input]) -> String {
     let mut md = String::from(
-        "| hand | input | curb | crossings | told before the feet reached it | quiet after the crossing | phantoms/crossing |\n|---|---|---|---|---|---|---|\n",
+        "| hand | input | curb | crossings | told before the feet reached it | first told, m ahead (median) | told >= 1 m ahead | quiet after the crossing | phantoms/crossing |\n|---|---|---|---|---|---|---|---|---|\n",
     );
     for &hand in hands {
         for &input in inputs {
@@ -157,11 +174,13 @@ pub fn report(scores: &[CrossingScore], hands: &[HandClass], inputs: &[Input]) -
                     continue;
                 }
                 md.push_str(&format!(
-                    "| {} | {} | {dir} | {} | {} | {} | {:.2} |\n",
+                    "| {} | {} | {dir} | {} | {} | {} | {} | {} | {:.2} |\n",
                     hand.name(),
                     input.name(),
                     s.crossings,
                     pct(s.told_before_share),
+                    s.median_first_told_m.map_or("-".to_string(), |m| format!("{m:.2}")),
+                    pct(s.warned_share),
                     pct(s.quiet_after_share),
                     s.phantoms_per_crossing
                 ));

@@ -1,6 +1,6 @@
 //! Walking over a curb: the crossing suite's figures in the README are what the code measures
 //! (`vcane eval --suite crossing --seeds 2`, the table between the `crossing-figures` markers,
-//! within 0.5 points), and a walker who steps up or down a curb the device told is not told a
+//! within 0.5 points and 1 cm), and a walker who steps up or down a curb the device told is not told a
 //! phantom step made of the body's own climb.
 
 mod common;
@@ -44,9 +44,12 @@ fn readme_crossing_figures_match_the_held_out_evaluation() {
             &[
                 ("crossings", s.crossings as f64, common::number(&cells[3])),
                 ("told before", 100.0 * s.told_before_share, common::number(&cells[4])),
-                ("quiet after", 100.0 * s.quiet_after_share, common::number(&cells[5])),
+                ("told >= 1 m ahead", 100.0 * s.warned_share, common::number(&cells[6])),
+                ("quiet after", 100.0 * s.quiet_after_share, common::number(&cells[7])),
             ],
         );
+        let median = s.median_first_told_m.unwrap_or(f64::NAN);
+        common::assert_within(&row, 0.01, &[("first told, m ahead", median, common::number(&cells[5]))]);
         checked += 1;
     }
     assert!(checked >= 4, "only {checked} README rows checked");
