@@ -13,7 +13,8 @@
 /// samples, 4.7 cm with the rectangle rule on them and the lever counted twice):
 /// - each reading is the acceleration's mean since the last one
 ///   ([`crate::RangeSample::accel_m_s2`]), so the speed's change is exact (a point reading at
-///   15 Hz aliases the hand's jolts: on the real traces it is 0.8-4 m/s^2 RMS off the mean);
+///   15 Hz aliases the hand's jolts: on the real traces it is 0.8-4.1 m/s^2 RMS off the mean, `cargo run --release -p
+///   vcane-eval --example accdiag`);
 /// - the optical centre also rises and falls as the device pitches about the wrist
 ///   (`a sin(theta)`, about 8 cm over a sweep), which the point's `(r + a) sin(theta)` already
 ///   counts: the same high-pass of that lever's height is taken off.

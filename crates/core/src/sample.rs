@@ -20,7 +20,8 @@ pub struct RangeSample {
     /// previous sample (the IMU's readings in between averaged, [`crate::imu_join`]), so that
     /// the velocity's change between two samples is exact. A single reading at a camera's
     /// 15-30 Hz would alias the hand's jolts (on the real hand traces a point reading is
-    /// 0.8-4 m/s^2 RMS off the mean over the frame).
+    /// 0.8-4.1 m/s^2 RMS off the mean over the frame: `cargo run --release -p vcane-eval --example
+    /// accdiag`).
     pub accel_m_s2: Option<[f64; 2]>,
 }
 
